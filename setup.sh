@@ -34,7 +34,7 @@ case "$job" in
   build) ;;
   test)  ctest --test-dir "$BUILD_DIR" -L 'unit|integration' --output-on-failure -j "$JOBS" "$@" ;;
   long)  ctest --test-dir "$BUILD_DIR" -L long --output-on-failure "$@" ;;
-  bench) "$BUILD_DIR"/bench/plexus-bench-all "$@" ;;
+  bench) bench/run_all.sh "$BUILD_DIR" "$@" ;;
   run)   "$BUILD_DIR"/coupler/plexus run configs/main.toml --out runs/main "$@" ;;
   *) echo "usage: ./setup.sh run|test|long|bench|build" >&2; exit 2 ;;
 esac

@@ -29,6 +29,9 @@ struct Geometry {
   int nx = 0, ny = 0, nz = 0;
   std::vector<std::uint8_t> solid;  // 1 = solid, 0 = fluid; index x + nx * (y + ny * z)
   std::array<FaceBoundary, 6> faces;
+  // VelocityInlet only: the profile over the XMin plane, ny * nz values indexed y + ny * z,
+  // normalised to a maximum of 1 and 0 on solid cells (filled by the generators in inlet.hpp).
+  std::vector<double> inlet_profile;
   // Physical placement, for output only: lattice node (0,0,0) sits at origin (m); spacing dx (m).
   std::array<double, 3> origin{0, 0, 0};
   double dx = 1;
@@ -40,8 +43,12 @@ struct Geometry {
   FaceBoundary& face(Face f) { return faces[static_cast<int>(f)]; }
   const FaceBoundary& face(Face f) const { return faces[static_cast<int>(f)]; }
   std::size_t cell_count() const { return solid.size(); }
-  std::size_t fluid_count() const;
-  double fluid_fraction() const;
+  std::size_t fluid_count() const {
+    std::size_t n = 0;
+    for (auto s : solid) n += (s == 0);
+    return n;
+  }
+  double fluid_fraction() const { return solid.empty() ? 0.0 : double(fluid_count()) / double(solid.size()); }
 };
 
 }  // namespace plexus::fluid

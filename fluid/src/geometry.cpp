@@ -1,0 +1,1 @@
+// Geometry helpers live in shapes.cpp / mask.cpp / inlet.cpp.

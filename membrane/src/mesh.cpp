@@ -1,0 +1,1 @@
+// Mesh connectivity lives in topology.cpp.
