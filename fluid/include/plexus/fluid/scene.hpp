@@ -1,0 +1,77 @@
+// The fluid's part of a scene file: [domain], [geometry], [boundaries], [fluid].
+// Read in physical units, converted to lattice units once, here (LatticeUnits).
+//
+//   [domain]      dx = "1 um"; size = ["200 um", "100 um", "10 um"] (box and pillars)
+//   [geometry]    shape = "box" | "pillars" | "mask"
+//                 pillars: [[geometry.pillars]] center = ["x um", "y um"], radius = "r um"
+//                 mask:    image = "geometry/plexus.png" (relative to the scene file),
+//                          pixel_size = "1 um", depth = "10 um", threshold = 0.5, fluid = "light"|"dark"
+//   [boundaries]  x = "inlet-outlet" | "periodic" | "walls";  y, z = "walls" | "periodic" | "moving-walls"
+//                 peak_velocity = "60 um/s" (inlet-outlet); wall_velocity = "1 mm/s" (moving-walls:
+//                 the max face moves at +wall_velocity along x, the min face at -wall_velocity)
+//   [fluid]       lattice = "D3Q27"|"D3Q19"; collision = "BGK"|"TRT"; density = "1025 kg/m^3";
+//                 viscosity = "1.2 mPa*s"; tau = 1.0 (sets dt = (tau - 1/2)/3 dx^2 / nu);
+//                 body_force = ["1 kN/m^3", "0 N/m^3", "0 N/m^3"]; mach_limit = 0.1
+#pragma once
+#include <array>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "plexus/common/config.hpp"
+#include "plexus/common/units.hpp"
+#include "plexus/fluid/geometry.hpp"
+#include "plexus/fluid/solver.hpp"
+
+namespace plexus::fluid {
+
+enum class Shape { Box, Pillars, Mask };
+
+struct PillarSpec {
+  double x, y, radius;  // lattice units
+};
+
+struct MaskSpec {
+  std::filesystem::path image;
+  double pixel_size = 0;  // m
+  int depth = 0;          // cells
+  double threshold = 0.5; // of full scale
+  bool fluid_is_light = true;
+};
+
+struct FluidScene {
+  LatticeUnits units{1, 1, 1};
+  FluidParams params;
+  Shape shape = Shape::Box;
+  int nx = 0, ny = 0, nz = 0;  // box and pillars; for masks from the image
+  std::vector<PillarSpec> pillars;
+  MaskSpec mask;
+  std::array<FaceBoundary, 6> faces;
+  double viscosity = 0;  // Pa s
+  double density = 0;    // kg/m^3
+  double peak_velocity = 0;  // m/s, inlet (0 when none)
+  double wall_velocity = 0;  // m/s, moving walls (0 when none)
+};
+
+// Reads and validates the four sections (unknown keys refused); errors are ConfigError
+// naming the key. scene_dir resolves relative image paths.
+FluidScene read_fluid_scene(ConfigNode& root, const std::filesystem::path& scene_dir);
+
+// The lattice and the boundaries: shapes and masks generated, inlet profile computed,
+// inlet-to-outlet connectivity checked.
+Geometry build_geometry(const FluidScene& scene);
+
+// The numbers a researcher checks before a run (printed by `plexus check` and at start-up).
+struct FluidReport {
+  double dx, dt, rho;              // scale factors (m, s, kg/m^3)
+  double tau, nu_lattice;
+  double velocity_lattice;         // characteristic velocity (peak inlet, wall, or 0)
+  double mach;                     // velocity_lattice / c_s
+  double reynolds;                 // U L / nu with L the open width across the flow
+  double length;                   // L in m
+  std::size_t cells, fluid_cells;  // after build_geometry; 0 before
+};
+FluidReport report(const FluidScene& scene, const Geometry* geometry = nullptr);
+std::string format_report(const FluidReport& r);
+
+}  // namespace plexus::fluid

@@ -1,0 +1,176 @@
+#include "plexus/fluid/scene.hpp"
+
+#include <cmath>
+#include <sstream>
+
+namespace plexus::fluid {
+namespace {
+
+constexpr double cs = 0.57735026918962576;  // 1/sqrt(3)
+
+void set_axis(FluidScene& s, ConfigNode& b, const std::string& axis, int lo_face,
+              const std::vector<std::string>& options) {
+  const std::string kind = b.choice_or(axis, options, "walls");
+  FaceBoundary& lo = s.faces[lo_face];
+  FaceBoundary& hi = s.faces[lo_face + 1];
+  if (kind == "periodic") {
+    lo.kind = hi.kind = BoundaryKind::Periodic;
+  } else if (kind == "walls") {
+    lo.kind = hi.kind = BoundaryKind::Wall;
+  } else if (kind == "moving-walls") {
+    lo.kind = hi.kind = BoundaryKind::MovingWall;
+    const double u = s.units.velocity(s.wall_velocity);
+    lo.wall_velocity = {-u, 0, 0};
+    hi.wall_velocity = {u, 0, 0};
+  } else if (kind == "inlet-outlet") {
+    lo.kind = BoundaryKind::VelocityInlet;
+    lo.peak_velocity = s.units.velocity(s.peak_velocity);
+    hi.kind = BoundaryKind::Outlet;
+  }
+}
+
+}  // namespace
+
+FluidScene read_fluid_scene(ConfigNode& root, const std::filesystem::path& scene_dir) {
+  FluidScene s;
+  ConfigNode fluid = root.table("fluid");
+  s.params.lattice = fluid.choice_or("lattice", {"D3Q27", "D3Q19"}, "D3Q27") == "D3Q19" ? LatticeKind::D3Q19
+                                                                                       : LatticeKind::D3Q27;
+  s.params.collision = fluid.choice_or("collision", {"BGK", "TRT"}, "TRT") == "BGK" ? Collision::BGK : Collision::TRT;
+  s.density = fluid.quantity("density", dim::density);
+  fluid.require_range("density", s.density, 1.0, 1e5, "give the plasma density, e.g. \"1025 kg/m^3\"");
+  s.viscosity = fluid.quantity("viscosity", dim::dynamic_viscosity);
+  fluid.require_range("viscosity", s.viscosity, 1e-6, 1e3, "give the dynamic viscosity, e.g. \"1.2 mPa*s\"");
+  s.params.tau = fluid.number("tau");
+  if (!(s.params.tau > 0.5))
+    fluid.fail("tau", "tau = " + std::to_string(s.params.tau) + " is not above 1/2: the viscosity would be zero or negative",
+               "choose tau > 0.5 (0.8-1 for BGK accuracy; TRT allows larger tau at low Reynolds number)");
+  fluid.require_range("tau", s.params.tau, 0.5, 50.0, "choose tau between 0.5 and 50");
+  s.params.mach_limit = fluid.number_or("mach_limit", 0.1);
+  fluid.require_range("mach_limit", s.params.mach_limit, 1e-6, 0.3, "keep Ma = u / c_s below 0.3 (0.1 is the usual limit)");
+
+  ConfigNode domain = root.table("domain");
+  const double dx = domain.quantity("dx", dim::length);
+  domain.require_range("dx", dx, 1e-9, 1e-2, "give the lattice spacing, e.g. \"0.5 um\"");
+  const double nu = s.viscosity / s.density;
+  const double dt = (s.params.tau - 0.5) / 3.0 * dx * dx / nu;
+  s.units = LatticeUnits(dx, dt, s.density);
+
+  if (fluid.has("body_force")) {
+    auto g = fluid.quantity_array("body_force", dim::force_density, 3);
+    for (int d = 0; d < 3; ++d) s.params.body_force[d] = s.units.to_lattice(g[d], dim::force_density);
+  }
+
+  ConfigNode geometry = root.table("geometry");
+  const std::string shape = geometry.choice("shape", {"box", "pillars", "mask"});
+  s.shape = shape == "box" ? Shape::Box : shape == "pillars" ? Shape::Pillars : Shape::Mask;
+  auto cells = [&](ConfigNode& node, const std::string& key, double length) {
+    const double n = std::round(length / dx);
+    if (n < 1 || n > 4096)
+      node.fail(key, "gives " + std::to_string(n) + " lattice cells at dx = " + std::to_string(dx * 1e6) + " um",
+                "each extent must be between 1 and 4096 cells: change the size or domain.dx");
+    return static_cast<int>(n);
+  };
+  if (s.shape == Shape::Mask) {
+    s.mask.image = scene_dir / geometry.string("image");
+    s.mask.pixel_size = geometry.quantity("pixel_size", dim::length);
+    s.mask.depth = cells(geometry, "depth", geometry.quantity("depth", dim::length));
+    s.mask.threshold = geometry.number_or("threshold", 0.5);
+    geometry.require_range("threshold", s.mask.threshold, 0.0, 1.0, "give the gray level between 0 and 1");
+    s.mask.fluid_is_light = geometry.choice_or("fluid", {"light", "dark"}, "light") == "light";
+    if (!std::filesystem::exists(s.mask.image))
+      geometry.fail("image", "file '" + s.mask.image.string() + "' does not exist",
+                    "give the PNG path relative to the scene file");
+  } else {
+    auto size = domain.quantity_array("size", dim::length, 3);
+    s.nx = cells(domain, "size", size[0]);
+    s.ny = cells(domain, "size", size[1]);
+    s.nz = cells(domain, "size", size[2]);
+    if (s.shape == Shape::Pillars) {
+      auto pillars = geometry.table_array("pillars");
+      if (pillars.empty()) geometry.fail("pillars", "no pillars given", "add [[geometry.pillars]] sections or use shape = \"box\"");
+      for (auto& p : pillars) {
+        auto c = p.quantity_array("center", dim::length, 2);
+        const double r = p.quantity("radius", dim::length);
+        if (!(r > 0)) p.fail("radius", "must be positive", "give the pillar radius, e.g. \"3 um\"");
+        s.pillars.push_back({s.units.length(c[0]), s.units.length(c[1]), s.units.length(r)});
+        p.finish();
+      }
+    }
+  }
+  geometry.finish();
+  domain.finish();
+
+  ConfigNode boundaries = root.table("boundaries");
+  s.peak_velocity = boundaries.quantity_or("peak_velocity", dim::velocity, 0.0);
+  s.wall_velocity = boundaries.quantity_or("wall_velocity", dim::velocity, 0.0);
+  set_axis(s, boundaries, "x", 0, {"inlet-outlet", "periodic", "walls", "moving-walls"});
+  set_axis(s, boundaries, "y", 2, {"periodic", "walls", "moving-walls"});
+  set_axis(s, boundaries, "z", 4, {"periodic", "walls", "moving-walls"});
+  const bool inlet = s.faces[0].kind == BoundaryKind::VelocityInlet;
+  bool moving = false;
+  for (auto& f : s.faces) moving |= f.kind == BoundaryKind::MovingWall;
+  if (inlet && !(s.peak_velocity > 0))
+    boundaries.fail("peak_velocity", "x = \"inlet-outlet\" needs a positive inlet peak velocity",
+                    "add peak_velocity = \"60 um/s\" to [boundaries]");
+  if (!inlet && s.peak_velocity != 0)
+    boundaries.fail("peak_velocity", "given but there is no inlet", "set x = \"inlet-outlet\" or remove peak_velocity");
+  if (moving && !(s.wall_velocity > 0))
+    boundaries.fail("wall_velocity", "moving walls need a positive wall velocity", "add wall_velocity = \"100 um/s\"");
+  if (!moving && s.wall_velocity != 0)
+    boundaries.fail("wall_velocity", "given but no axis has moving walls", "set an axis to \"moving-walls\" or remove it");
+  boundaries.finish();
+
+  const FluidReport r = report(s);
+  if (r.mach > s.params.mach_limit) {
+    std::ostringstream m;
+    m << "the characteristic velocity is " << r.velocity_lattice << " in lattice units, Ma = " << r.mach
+      << " above fluid.mach_limit = " << s.params.mach_limit;
+    boundaries.fail(inlet ? "peak_velocity" : "wall_velocity", m.str(),
+                    "lower the velocity, refine domain.dx, or lower fluid.tau (each lowers u dt/dx)");
+  }
+  fluid.finish();
+  return s;
+}
+
+FluidReport report(const FluidScene& s, const Geometry* g) {
+  FluidReport r{};
+  r.dx = s.units.dx();
+  r.dt = s.units.dt();
+  r.rho = s.units.rho();
+  r.tau = s.params.tau;
+  r.nu_lattice = (s.params.tau - 0.5) / 3.0;
+  const double u = s.peak_velocity > 0 ? s.peak_velocity : s.wall_velocity;
+  r.velocity_lattice = s.units.velocity(u);
+  r.mach = r.velocity_lattice / cs;
+  // Characteristic length: the extent across the flow (y for an x flow), or the whole
+  // gap for moving walls (the largest non-periodic extent).
+  int across = s.ny;
+  if (s.shape == Shape::Mask && g) across = g->ny;
+  for (int a = 1; a < 3; ++a) {
+    const int n = a == 1 ? s.ny : s.nz;
+    if (s.faces[2 * a].kind == BoundaryKind::MovingWall) across = n;
+  }
+  r.length = across * r.dx;
+  r.reynolds = u * r.length * s.density / s.viscosity;
+  if (g) {
+    r.cells = g->cell_count();
+    r.fluid_cells = g->fluid_count();
+  }
+  return r;
+}
+
+std::string format_report(const FluidReport& r) {
+  std::ostringstream o;
+  o.precision(4);
+  o << "fluid: dx = " << r.dx << " m, dt = " << r.dt << " s, rho = " << r.rho << " kg/m^3 (scale factors)\n"
+    << "       tau = " << r.tau << ", nu = " << r.nu_lattice << " (lattice), u = " << r.velocity_lattice
+    << " (lattice)\n"
+    << "       Re = " << r.reynolds << " (L = " << r.length * 1e6 << " um), Ma = " << r.mach << "\n";
+  if (r.cells)
+    o << "       lattice " << r.cells << " cells, " << r.fluid_cells << " fluid (" << 100.0 * r.fluid_cells / r.cells
+      << " % fluid fraction)\n";
+  return o.str();
+}
+
+}  // namespace plexus::fluid
