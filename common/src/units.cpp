@@ -26,6 +26,8 @@ bool symbol(std::string_view s, Unit& u) {
   else if (s == "Pa") u = {1.0, dim::pressure};
   else if (s == "J") u = {1.0, dim::energy};
   else if (s == "Hz") u = {1.0, dim::rate};
+  else if (s == "rad") u = {1.0, dim::none};
+  else if (s == "deg") u = {3.14159265358979323846 / 180.0, dim::none};
   else return false;
   return true;
 }

@@ -22,6 +22,8 @@ TEST(Units, ParsesPrefixedCompoundUnits) {
   EXPECT_DOUBLE_EQ(parse_quantity("7 ms").si, 7e-3);
   EXPECT_DOUBLE_EQ(parse_quantity("7 mm").si, 7e-3);
   EXPECT_EQ(parse_quantity("0.3").dim, dim::none);
+  EXPECT_NEAR(parse_quantity("90 deg").si, 1.5707963267948966, 1e-15);
+  EXPECT_EQ(parse_quantity("90 deg").dim, dim::none);
 }
 
 TEST(Units, RefusesMalformedText) {

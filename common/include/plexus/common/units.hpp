@@ -46,7 +46,7 @@ struct Quantity {
 };
 
 // Parses "<number> <unit>", e.g. "60 um/s", "1.2 mPa*s", "1025 kg/m^3", "2e-19 J", "0.5 1/s".
-// Units: m g s N Pa J Hz with prefixes p n u (or µ) m c k; products with '*', quotients with '/',
+// Units: m g s N Pa J Hz, and the angles rad and deg (dimensionless), with prefixes p n u (or µ) m c k; products with '*', quotients with '/',
 // integer powers with '^'. A bare number is dimensionless. Throws plexus::Error on bad text.
 Quantity parse_quantity(std::string_view text);
 

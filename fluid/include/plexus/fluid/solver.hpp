@@ -4,6 +4,9 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <optional>
+#include <span>
+#include <string>
 #include <vector>
 
 #include "plexus/fluid/force_field.hpp"
@@ -22,6 +25,16 @@ struct FluidParams {
   std::array<double, 3> body_force{0, 0, 0};      // uniform force density, lattice units
   double rho0 = 1.0;                              // initial density
   double mach_limit = 0.1;                        // |u| / c_s allowed
+};
+
+// What check_stability() found: the first sign that the run is blowing up.
+struct Instability {
+  std::int64_t step = 0;          // steps_done() when detected
+  std::array<int, 3> cell{0, 0, 0};  // lattice coordinates of the worst cell
+  double value = 0;               // the offending local Mach number |u|/c_s (NaN if not finite)
+  std::string cause;              // "NaN density" or "local Mach number 0.23 > limit 0.1"
+  std::string fix;                // what to change in the scene
+  std::string message() const;    // one line naming step, cell, value and fix
 };
 
 class FluidSolver {
@@ -43,8 +56,31 @@ class FluidSolver {
   // Macroscopic moments of the current populations (eqs. 5-6 of the seed, Guo's half-force shift).
   virtual std::array<double, 3> velocity(std::int32_t cell) const = 0;
   virtual double density(std::int32_t cell) const = 0;
+
+  // Sets the populations of a fluid cell to the equilibrium of (rho, u) (initial conditions).
+  virtual void set_equilibrium(std::int32_t cell, double rho, const std::array<double, 3>& u) = 0;
+
+  // Dense fields of the whole box for output, index x + nx (y + ny z), solid cells 0:
+  // velocity 3 values per cell (ux, uy, uz), density 1 per cell.
+  virtual std::vector<double> velocity_field() const = 0;
+  virtual std::vector<double> density_field() const = 0;
+  // Sum of all populations (lattice units): conserved with closed walls.
+  virtual double total_mass() const = 0;
+  // Volumetric flow rate sum u_x over the fluid cells of the plane x (lattice units).
+  virtual double flow_rate(int x) const = 0;
+
+  // NaN or local |u|/c_s above FluidParams::mach_limit anywhere: the worst cell, else nothing.
+  virtual std::optional<Instability> check_stability() const = 0;
+
+  // Checkpoints: the raw populations in storage order (their meaning depends on the parity
+  // of steps_done()); restore() takes them back with the step count, bit-exactly.
+  virtual std::span<const double> populations() const = 0;
+  virtual void restore(std::span<const double> populations, std::int64_t steps_done) = 0;
 };
 
+// Builds the solver for a geometry, refusing (plexus::Error, with the fix) tau <= 1/2,
+// wall or inlet velocities above the Mach limit and inconsistent boundaries.
+// Populations start at equilibrium with rho0 and u = 0.
 std::unique_ptr<FluidSolver> make_solver(const Geometry& geometry, const FluidParams& params);
 
 }  // namespace plexus::fluid

@@ -1,1 +1,0 @@
-// Mesh connectivity lives in topology.cpp.
