@@ -1,0 +1,187 @@
+// Immersed boundary spreading and interpolation (seed eqs. 13-16).
+#include "plexus/fluid/ibm.hpp"
+
+#include <array>
+#include <cmath>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include "plexus/common/error.hpp"
+
+namespace plexus::fluid {
+
+double delta_1d(DeltaKernel kernel, double r) {
+  r = std::abs(r);
+  switch (kernel) {
+    case DeltaKernel::Cosine4:  // seed eq. 14
+      return r < 2.0 ? 0.25 * (1.0 + std::cos(0.5 * std::numbers::pi * r)) : 0.0;
+    case DeltaKernel::Peskin4:  // Peskin, Acta Numerica 11 (2002), section 6
+      if (r < 1.0) return (3.0 - 2.0 * r + std::sqrt(1.0 + 4.0 * r - 4.0 * r * r)) / 8.0;
+      if (r < 2.0) return (5.0 - 2.0 * r - std::sqrt(-7.0 + 12.0 * r - 4.0 * r * r)) / 8.0;
+      return 0.0;
+    case DeltaKernel::Roma3:  // Roma, Peskin & Berger, J. Comput. Phys. 153 (1999)
+      if (r < 0.5) return (1.0 + std::sqrt(1.0 - 3.0 * r * r)) / 3.0;
+      if (r < 1.5) return (5.0 - 3.0 * r - std::sqrt(1.0 - 3.0 * (1.0 - r) * (1.0 - r))) / 6.0;
+      return 0.0;
+    case DeltaKernel::Linear2:
+      return r < 1.0 ? 1.0 - r : 0.0;
+  }
+  return 0.0;
+}
+
+double half_width(DeltaKernel kernel) {
+  switch (kernel) {
+    case DeltaKernel::Cosine4:
+    case DeltaKernel::Peskin4: return 2.0;
+    case DeltaKernel::Roma3: return 1.5;
+    case DeltaKernel::Linear2: return 1.0;
+  }
+  return 0.0;
+}
+
+int stencil_width(DeltaKernel kernel) { return static_cast<int>(std::ceil(2.0 * half_width(kernel))); }
+
+namespace {
+
+constexpr int max_width = 4;
+
+// The 1-D weights of one point along each axis, the lattice coordinate of each stencil node
+// (wrapped on periodic axes, -1 outside the box), and 1 / (sum of the weights on fluid cells).
+struct PointStencil {
+  std::array<std::array<double, max_width>, 3> weight;
+  std::array<std::array<int, max_width>, 3> node;
+  double scale;
+};
+
+struct Grid {
+  std::array<int, 3> n;
+  std::array<bool, 3> periodic;
+  const std::int32_t* fluid_index;
+};
+
+Grid grid_of(const FluidSolver& fluid) {
+  const Geometry& g = fluid.geometry();
+  auto periodic = [&](Face f) { return g.face(f).kind == BoundaryKind::Periodic; };
+  return {{g.nx, g.ny, g.nz},
+          {periodic(Face::XMin), periodic(Face::YMin), periodic(Face::ZMin)},
+          fluid.fluid_index()};
+}
+
+void check_sizes(std::span<const double> positions, std::size_t other, const char* what) {
+  if (positions.size() % 3 != 0 || other != positions.size())
+    throw Error("immersed boundary: " + std::to_string(positions.size()) + " position values and " +
+                    std::to_string(other) + " " + what + " values",
+                "pass 3 values (x, y, z) per Lagrangian point in both arrays");
+}
+
+PointStencil make_stencil(DeltaKernel kernel, int width, double s, const Grid& grid, const double* X) {
+  PointStencil p{};
+  for (int a = 0; a < 3; ++a) {
+    const int first = static_cast<int>(std::floor(X[a] - s)) + 1;
+    for (int m = 0; m < width; ++m) {
+      int i = first + m;
+      p.weight[a][m] = delta_1d(kernel, X[a] - i);
+      if (grid.periodic[a]) {
+        i %= grid.n[a];
+        if (i < 0) i += grid.n[a];
+      } else if (i < 0 || i >= grid.n[a]) {
+        i = -1;
+      }
+      p.node[a][m] = i;
+    }
+  }
+  double sum = 0.0;
+  for (int c = 0; c < width; ++c) {
+    const int z = p.node[2][c];
+    if (z < 0) continue;
+    for (int b = 0; b < width; ++b) {
+      const int y = p.node[1][b];
+      if (y < 0) continue;
+      const double wyz = p.weight[1][b] * p.weight[2][c];
+      const std::size_t row = static_cast<std::size_t>(grid.n[0]) * (y + static_cast<std::size_t>(grid.n[1]) * z);
+      for (int a = 0; a < width; ++a) {
+        const int x = p.node[0][a];
+        if (x >= 0 && grid.fluid_index[row + x] >= 0) sum += p.weight[0][a] * wyz;
+      }
+    }
+  }
+  p.scale = sum > 0.0 ? 1.0 / sum : 0.0;
+  return p;
+}
+
+// Calls visit(cell, weight) for every fluid cell of the stencil with its normalised weight D.
+template <class Visit>
+void for_each_cell(const PointStencil& p, int width, const Grid& grid, Visit&& visit) {
+  for (int c = 0; c < width; ++c) {
+    const int z = p.node[2][c];
+    if (z < 0) continue;
+    for (int b = 0; b < width; ++b) {
+      const int y = p.node[1][b];
+      if (y < 0) continue;
+      const double wyz = p.scale * p.weight[1][b] * p.weight[2][c];
+      const std::size_t row = static_cast<std::size_t>(grid.n[0]) * (y + static_cast<std::size_t>(grid.n[1]) * z);
+      for (int a = 0; a < width; ++a) {
+        const int x = p.node[0][a];
+        if (x < 0) continue;
+        const std::int32_t cell = grid.fluid_index[row + x];
+        if (cell >= 0) visit(cell, p.weight[0][a] * wyz);
+      }
+    }
+  }
+}
+
+}  // namespace
+
+std::size_t spread_forces(DeltaKernel kernel, std::span<const double> positions, std::span<const double> forces,
+                          FluidSolver& fluid) {
+  check_sizes(positions, forces.size(), "force");
+  const Grid grid = grid_of(fluid);
+  const int width = stencil_width(kernel);
+  const double s = half_width(kernel);
+  const std::ptrdiff_t points = static_cast<std::ptrdiff_t>(positions.size() / 3);
+  std::vector<PointStencil> stencils(static_cast<std::size_t>(points));
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t l = 0; l < points; ++l) stencils[l] = make_stencil(kernel, width, s, grid, &positions[3 * l]);
+
+  ForceField& field = fluid.force_field();
+  std::size_t stranded = 0;
+  for (std::ptrdiff_t l = 0; l < points; ++l) {
+    const double* F = &forces[3 * l];
+    if (stencils[l].scale == 0.0) {
+      ++stranded;
+      continue;
+    }
+    for_each_cell(stencils[l], width, grid,
+                  [&](std::int32_t cell, double D) { field.add(cell, D * F[0], D * F[1], D * F[2]); });
+  }
+  return stranded;
+}
+
+std::size_t interpolate_velocities(DeltaKernel kernel, std::span<const double> positions, const FluidSolver& fluid,
+                                   std::span<double> velocities) {
+  check_sizes(positions, velocities.size(), "velocity");
+  const Grid grid = grid_of(fluid);
+  const int width = stencil_width(kernel);
+  const double s = half_width(kernel);
+  const std::ptrdiff_t points = static_cast<std::ptrdiff_t>(positions.size() / 3);
+  std::size_t stranded = 0;
+#pragma omp parallel for schedule(static) reduction(+ : stranded)
+  for (std::ptrdiff_t l = 0; l < points; ++l) {
+    const PointStencil p = make_stencil(kernel, width, s, grid, &positions[3 * l]);
+    std::array<double, 3> u{0.0, 0.0, 0.0};
+    for_each_cell(p, width, grid, [&](std::int32_t cell, double D) {
+      const std::array<double, 3> v = fluid.velocity(cell);
+      u[0] += D * v[0];
+      u[1] += D * v[1];
+      u[2] += D * v[2];
+    });
+    stranded += (p.scale == 0.0);
+    velocities[3 * l] = u[0];
+    velocities[3 * l + 1] = u[1];
+    velocities[3 * l + 2] = u[2];
+  }
+  return stranded;
+}
+
+}  // namespace plexus::fluid
