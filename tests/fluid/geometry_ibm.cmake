@@ -1,2 +1,4 @@
 # Geometry generators, inlet profile, mask images and the immersed boundary.
 plexus_test(test_ibm SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_ibm.cpp LIBS plexus::fluid)
+plexus_test(test_inlet SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_inlet.cpp LIBS plexus::fluid)
+plexus_test(test_shapes SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_shapes.cpp LIBS plexus::fluid)
