@@ -1,0 +1,57 @@
+// Fluid snapshots: one HDF5 file per output step, indexed by fluid.xdmf (a temporal collection
+// of 3DCoRectMesh grids) that ParaView opens as it is.
+//
+// fluid_<step>.h5 (step zero-padded to 8 digits) holds
+//   /<field>     dense array (nz, ny, nx) or (nz, ny, nx, 3), x fastest; attribute "unit"
+//   attributes   time [s], step, dx [m], origin [m] (x, y, z), nodes (nx, ny, nz), and the
+//                units "time_unit", "dx_unit", "origin_unit"
+#pragma once
+#include <plexus/io/field.hpp>
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace plexus::io {
+
+// A uniform Cartesian grid of nodes: node (i, j, k) sits at origin + dx * (i, j, k).
+struct UniformGrid {
+  std::array<std::size_t, 3> nodes{0, 0, 0};  // nx, ny, nz
+  double dx = 0;                              // node spacing [m]
+  std::array<double, 3> origin{0, 0, 0};      // position of node (0, 0, 0) [m]
+  std::size_t node_count() const { return nodes[0] * nodes[1] * nodes[2]; }
+};
+
+class FluidSeriesWriter {
+ public:
+  // Prepares run_dir and writes an empty fluid.xdmf. Throws plexus::Error if the directory is
+  // not writable or the grid is empty.
+  FluidSeriesWriter(std::filesystem::path run_dir, UniformGrid grid, Precision precision = Precision::float64);
+
+  // Writes exactly `fields` (node-major, x fastest: node (i, j, k) is n = i + nx * (j + ny * k))
+  // to fluid_<step>.h5 through a temporary file and rename, then rewrites fluid.xdmf atomically.
+  // Steps and times must increase. Returns the path of the snapshot.
+  std::filesystem::path write(std::int64_t step, double time, std::span<const NodeField> fields);
+
+  const UniformGrid& grid() const { return grid_; }
+  std::filesystem::path index_path() const { return run_dir_ / "fluid.xdmf"; }
+
+ private:
+  struct Snapshot {
+    double time;
+    std::string grid_xml;  // the <Grid> element of this snapshot in the index
+  };
+  void write_index() const;
+
+  std::filesystem::path run_dir_;
+  UniformGrid grid_;
+  Precision precision_;
+  std::vector<Snapshot> snapshots_;
+  std::int64_t last_step_ = -1;
+};
+
+}  // namespace plexus::io

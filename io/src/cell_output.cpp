@@ -1,0 +1,123 @@
+#include <plexus/io/cell_output.hpp>
+
+#include "snapshot.hpp"
+
+#include <plexus/common/error.hpp>
+#include <plexus/io/files.hpp>
+
+#include <set>
+
+namespace plexus::io {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+void check_cell(const CellSurface& c) {
+  const std::string where = "cell output, cell " + std::to_string(c.id);
+  if (c.positions.size() % 3 != 0 || c.positions.empty()) {
+    throw Error(where + ": " + std::to_string(c.positions.size()) + " position values is not N x 3 with N > 0",
+                "pass x, y, z for every node");
+  }
+  if (c.triangles.size() % 3 != 0 || c.triangles.empty()) {
+    throw Error(where + ": " + std::to_string(c.triangles.size()) + " triangle indices is not M x 3 with M > 0",
+                "pass three node indices per triangle");
+  }
+  const std::size_t nodes = c.positions.size() / 3;
+  for (std::size_t t = 0; t < c.triangles.size(); ++t) {
+    if (c.triangles[t] < 0 || static_cast<std::size_t>(c.triangles[t]) >= nodes) {
+      throw Error(where + ": triangle " + std::to_string(t / 3) + " refers to node " +
+                      std::to_string(c.triangles[t]) + " of " + std::to_string(nodes),
+                  "triangle indices must lie in [0, N)");
+    }
+  }
+  std::set<std::string> names{"positions", "triangles"};
+  for (const NodeField& f : c.node_fields) {
+    detail::check_field(f, nodes, where);
+    if (!names.insert(f.name).second) {
+      throw Error(where + ": field name '" + f.name + "' is used twice or reserved",
+                  "give each node field its own name other than positions and triangles");
+    }
+  }
+}
+
+}  // namespace
+
+CellSeriesWriter::CellSeriesWriter(fs::path run_dir, Precision precision)
+    : run_dir_(std::move(run_dir)), precision_(precision) {
+  prepare_output_directory(run_dir_);
+  write_index();
+}
+
+fs::path CellSeriesWriter::write(std::int64_t step, double time, std::span<const CellSurface> cells) {
+  if (step <= last_step_ || (!snapshots_.empty() && !(time > snapshots_.back().time))) {
+    throw Error("cell output: snapshot at step " + std::to_string(step) + ", t = " + xdmf::number(time) +
+                    " s does not follow step " + std::to_string(last_step_),
+                "write snapshots in order of increasing step and time");
+  }
+  std::set<std::int64_t> ids;
+  for (const CellSurface& c : cells) {
+    check_cell(c);
+    if (!ids.insert(c.id).second) {
+      throw Error("cell output: cell id " + std::to_string(c.id) + " given twice", "give every cell its own id");
+    }
+  }
+
+  const std::string name = detail::snapshot_name("cells", step);
+  const fs::path path = run_dir_ / name;
+  const fs::path tmp = path.string() + ".tmp";
+  const std::string stem = name.substr(0, name.size() - 3);
+  std::string grid = "      <Grid Name=\"" + stem + "\" GridType=\"Collection\" CollectionType=\"Spatial\">\n"
+                     "        <Time Value=\"" + xdmf::number(time) + "\"/>\n";
+  try {
+    h5::QuietErrors quiet;
+    h5::Handle file = h5::create_file(tmp.string());
+    detail::write_time_attributes(file, step, time);
+    h5::write_attribute(file, "cell_count", static_cast<std::int64_t>(cells.size()));
+    for (const CellSurface& c : cells) {
+      const std::string group_name = "cell_" + std::to_string(c.id);
+      h5::Handle group = h5::create_group(file, group_name);
+      h5::write_attribute(group, "id", c.id);
+      const std::size_t nodes = c.positions.size() / 3;
+      const std::size_t triangles = c.triangles.size() / 3;
+      const NodeField positions{"positions", "m", 3, c.positions};
+      const xdmf::NodeAttribute x = detail::write_node_field(group, "positions", positions, {nodes}, precision_, name);
+      const std::vector<hsize_t> tri_dims{triangles, 3};
+      h5::Handle tri = h5::write_dataset(group, "triangles", H5T_STD_I32LE, H5T_NATIVE_INT32, c.triangles.data(),
+                                         tri_dims);
+      std::vector<xdmf::NodeAttribute> stored;
+      for (const NodeField& f : c.node_fields) {
+        stored.push_back(detail::write_node_field(group, f.name, f, {nodes}, precision_, name));
+      }
+      const xdmf::StoredArray tri_array{name, "/" + group_name + "/triangles", {triangles, 3}, xdmf::NumberType::Int, 4};
+      grid += "        <Grid Name=\"" + group_name + "\" GridType=\"Uniform\">\n"
+              "          <Topology TopologyType=\"Triangle\" NumberOfElements=\"" + std::to_string(triangles) + "\">\n" +
+              xdmf::data_item(tri_array, "            ") +
+              "          </Topology>\n"
+              "          <Geometry GeometryType=\"XYZ\">\n" +
+              xdmf::data_item(x.array, "            ") +
+              "          </Geometry>\n" +
+              xdmf::attributes(stored, "          ") +
+              "        </Grid>\n";
+    }
+    file.close("cannot close " + tmp.string());
+    commit_file(tmp, path);
+  } catch (...) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    throw;
+  }
+  grid += "      </Grid>\n";
+  snapshots_.push_back({time, std::move(grid)});
+  last_step_ = step;
+  write_index();
+  return path;
+}
+
+void CellSeriesWriter::write_index() const {
+  std::string grids;
+  for (const Snapshot& s : snapshots_) grids += s.grid_xml;
+  write_file_atomically(index_path(), xdmf::temporal_collection_document("cells", grids));
+}
+
+}  // namespace plexus::io

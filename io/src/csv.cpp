@@ -1,0 +1,58 @@
+#include <plexus/io/csv.hpp>
+
+#include <plexus/common/error.hpp>
+
+#include <cerrno>
+#include <cstring>
+
+namespace plexus::io {
+
+std::vector<CsvColumn> cell_metrics_columns() {
+  return {{"time", "s"},   {"centroid_x", "m"}, {"centroid_y", "m"},          {"centroid_z", "m"},
+          {"volume", "m^3"}, {"area", "m^2"},   {"cross_section_area", "m^2"}, {"taylor_deformation", "1"}};
+}
+
+std::filesystem::path cell_metrics_path(const std::filesystem::path& run_dir, std::int64_t cell_id) {
+  return run_dir / ("cell_" + std::to_string(cell_id) + ".csv");
+}
+
+CsvWriter::CsvWriter(const std::filesystem::path& path, std::vector<CsvColumn> columns)
+    : path_(path), columns_(std::move(columns)), file_(std::fopen(path.c_str(), "w"), &std::fclose) {
+  if (!file_) {
+    throw Error("cannot create " + path_.string() + ": " + std::strerror(errno),
+                "check that the output directory exists and is writable");
+  }
+  if (columns_.empty()) throw Error("CSV " + path_.string() + " has no columns", "name at least one column");
+  std::string header;
+  for (const CsvColumn& c : columns_) {
+    if (c.name.find_first_of(",\n\"") != std::string::npos || c.unit.find_first_of(",\n\"") != std::string::npos) {
+      throw Error("CSV column '" + c.name + " [" + c.unit + "]' contains a comma, quote or newline",
+                  "use plain words for column names and units");
+    }
+    header += (header.empty() ? "" : ",") + c.name + " [" + c.unit + "]";
+  }
+  std::fputs((header + "\n").c_str(), file_.get());
+  flush();
+}
+
+void CsvWriter::append(std::span<const double> row) {
+  if (row.size() != columns_.size()) {
+    throw Error("CSV " + path_.string() + ": row of " + std::to_string(row.size()) + " values for " +
+                    std::to_string(columns_.size()) + " columns",
+                "pass one value per column, in header order");
+  }
+  for (std::size_t i = 0; i < row.size(); ++i) {
+    std::fprintf(file_.get(), i == 0 ? "%.17g" : ",%.17g", row[i]);
+  }
+  std::fputc('\n', file_.get());
+  flush();
+}
+
+void CsvWriter::flush() {
+  if (std::fflush(file_.get()) != 0 || std::ferror(file_.get())) {
+    throw Error("cannot write " + path_.string() + ": " + std::strerror(errno),
+                "check free disk space and that the output directory is writable");
+  }
+}
+
+}  // namespace plexus::io

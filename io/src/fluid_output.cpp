@@ -1,0 +1,96 @@
+#include <plexus/io/fluid_output.hpp>
+
+#include "snapshot.hpp"
+
+#include <plexus/common/error.hpp>
+#include <plexus/io/files.hpp>
+
+#include <cmath>
+#include <set>
+
+namespace plexus::io {
+
+namespace fs = std::filesystem;
+
+FluidSeriesWriter::FluidSeriesWriter(fs::path run_dir, UniformGrid grid, Precision precision)
+    : run_dir_(std::move(run_dir)), grid_(grid), precision_(precision) {
+  if (grid_.node_count() == 0) {
+    throw Error("fluid output: the grid has " + std::to_string(grid_.nodes[0]) + " x " +
+                    std::to_string(grid_.nodes[1]) + " x " + std::to_string(grid_.nodes[2]) + " nodes",
+                "give at least one node along each axis");
+  }
+  if (!(grid_.dx > 0) || !std::isfinite(grid_.dx)) {
+    throw Error("fluid output: node spacing dx = " + xdmf::number(grid_.dx) + " m", "give a positive dx in metres");
+  }
+  prepare_output_directory(run_dir_);
+  write_index();
+}
+
+fs::path FluidSeriesWriter::write(std::int64_t step, double time, std::span<const NodeField> fields) {
+  if (step <= last_step_ || (!snapshots_.empty() && !(time > snapshots_.back().time))) {
+    throw Error("fluid output: snapshot at step " + std::to_string(step) + ", t = " + xdmf::number(time) +
+                    " s does not follow step " + std::to_string(last_step_),
+                "write snapshots in order of increasing step and time");
+  }
+  std::set<std::string> names;
+  for (const NodeField& f : fields) {
+    detail::check_field(f, grid_.node_count(), "fluid output");
+    if (!names.insert(f.name).second) {
+      throw Error("fluid output: field '" + f.name + "' given twice", "pass each field once per snapshot");
+    }
+  }
+
+  const std::string name = detail::snapshot_name("fluid", step);
+  const fs::path path = run_dir_ / name;
+  const fs::path tmp = path.string() + ".tmp";
+  const auto [nx, ny, nz] = grid_.nodes;
+  std::vector<xdmf::NodeAttribute> stored;
+  try {
+    h5::QuietErrors quiet;
+    h5::Handle file = h5::create_file(tmp.string());
+    detail::write_time_attributes(file, step, time);
+    h5::write_attribute(file, "dx", grid_.dx);
+    h5::write_attribute(file, "dx_unit", std::string("m"));
+    h5::write_attribute(file, "origin", std::span<const double>(grid_.origin));
+    h5::write_attribute(file, "origin_unit", std::string("m"));
+    const std::array<double, 3> nodes{double(nx), double(ny), double(nz)};
+    h5::write_attribute(file, "nodes", std::span<const double>(nodes));
+    for (const NodeField& f : fields) {
+      stored.push_back(detail::write_node_field(file, f.name, f, {nz, ny, nx}, precision_, name));
+    }
+    file.close("cannot close " + tmp.string());
+    commit_file(tmp, path);
+  } catch (...) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    throw;
+  }
+
+  // XDMF lists the slowest index first: dimensions, origin and spacing all in z y x order.
+  const std::string d = xdmf::number(grid_.dx);
+  std::string grid = "      <Grid Name=\"" + name.substr(0, name.size() - 3) + "\" GridType=\"Uniform\">\n"
+                     "        <Time Value=\"" + xdmf::number(time) + "\"/>\n"
+                     "        <Topology TopologyType=\"3DCoRectMesh\" Dimensions=\"" +
+                     xdmf::dims_text({nz, ny, nx}) + "\"/>\n"
+                     "        <Geometry GeometryType=\"ORIGIN_DXDYDZ\">\n"
+                     "          <DataItem Name=\"Origin\" Dimensions=\"3\" NumberType=\"Float\" Precision=\"8\" "
+                     "Format=\"XML\">" + xdmf::number(grid_.origin[2]) + " " + xdmf::number(grid_.origin[1]) +
+                     " " + xdmf::number(grid_.origin[0]) + "</DataItem>\n"
+                     "          <DataItem Name=\"Spacing\" Dimensions=\"3\" NumberType=\"Float\" Precision=\"8\" "
+                     "Format=\"XML\">" + d + " " + d + " " + d + "</DataItem>\n"
+                     "        </Geometry>\n" +
+                     xdmf::attributes(stored, "        ") +
+                     "      </Grid>\n";
+  snapshots_.push_back({time, std::move(grid)});
+  last_step_ = step;
+  write_index();
+  return path;
+}
+
+void FluidSeriesWriter::write_index() const {
+  std::string grids;
+  for (const Snapshot& s : snapshots_) grids += s.grid_xml;
+  write_file_atomically(index_path(), xdmf::temporal_collection_document("fluid", grids));
+}
+
+}  // namespace plexus::io

@@ -1,0 +1,75 @@
+// CSV time series: header with units, exact round trip of the values, rows on disk as soon as
+// they are appended, and a full disk reported.
+#include "io_test_support.hpp"
+
+#include <plexus/common/error.hpp>
+#include <plexus/io/csv.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+namespace plexus::io {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::vector<std::string> lines(const fs::path& path) {
+  std::ifstream in(path);
+  std::vector<std::string> result;
+  for (std::string line; std::getline(in, line);) result.push_back(line);
+  return result;
+}
+
+std::vector<double> parse_row(const std::string& line) {
+  std::vector<double> values;
+  std::stringstream row(line);
+  for (std::string cell; std::getline(row, cell, ',');) values.push_back(std::strtod(cell.c_str(), nullptr));
+  return values;
+}
+
+TEST(Csv, CellMetricsHeaderNamesEveryColumnWithItsUnit) {
+  const fs::path path = cell_metrics_path(test::scratch_directory(), 12);
+  EXPECT_EQ(path.filename(), "cell_12.csv");
+  CsvWriter writer(path, cell_metrics_columns());
+  EXPECT_EQ(lines(path), (std::vector<std::string>{
+                             "time [s],centroid_x [m],centroid_y [m],centroid_z [m],volume [m^3],area [m^2],"
+                             "cross_section_area [m^2],taylor_deformation [1]"}));
+}
+
+TEST(Csv, RowsAreOnDiskWhenAppendedAndRoundTripExactly) {
+  const fs::path path = test::scratch_directory() / "series.csv";
+  CsvWriter writer(path, cell_metrics_columns());
+  // A healthy RBC: V = 94 um^3, A = 135 um^2 (Evans & Fung 1972); values chosen not to be short decimals.
+  const std::vector<double> first{0.0, 1e-6 / 3, -2e-6, 7.25e-6, 94e-18, 135e-18, 0.1 * 4.5e-11, 0.0};
+  const std::vector<double> second{1e-3, 1.1e-6, -2e-6, 7.25e-6, 94.000001e-18, 135e-18, 4.6e-11, 1.0 / 7};
+  writer.append(first);
+  ASSERT_EQ(lines(path).size(), 2u);  // read while the writer is still open: flushed
+  EXPECT_EQ(parse_row(lines(path)[1]), first);
+  writer.append(second);
+  ASSERT_EQ(lines(path).size(), 3u);
+  EXPECT_EQ(parse_row(lines(path)[2]), second);
+}
+
+TEST(Csv, WrongRowLengthAndFullDiskAreRefused) {
+  const fs::path path = test::scratch_directory() / "series.csv";
+  CsvWriter writer(path, {{"time", "s"}, {"volume", "m^3"}});
+  try {
+    writer.append(std::vector<double>{1.0});
+    ADD_FAILURE() << "short row accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("row of 1 values for 2 columns"), std::string::npos) << e.what();
+  }
+  try {
+    CsvWriter full("/dev/full", {{"time", "s"}});
+    ADD_FAILURE() << "writing to /dev/full succeeded";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("No space left on device"), std::string::npos) << e.what();
+    EXPECT_NE(e.fix().find("free disk space"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace plexus::io
