@@ -1,0 +1,24 @@
+// Shared by the transports: frames received from a peer become one Event.
+#pragma once
+#include <optional>
+#include <span>
+#include <string>
+
+#include "plexus/transport/endpoint.hpp"
+
+namespace plexus::transport::detail {
+
+inline Event to_event(std::string from, std::span<const std::span<const std::byte>> frames,
+                      protocol::Channel& channel, const protocol::Limits& limits,
+                      std::optional<std::uint64_t>& last_step) {
+  try {
+    protocol::Message message = protocol::decode(frames, limits);
+    channel.check(message.header);
+    last_step = message.header.step;
+    return Received{std::move(from), std::move(message)};
+  } catch (const protocol::DecodeError& error) {
+    return Rejected{std::move(from), error};
+  }
+}
+
+}  // namespace plexus::transport::detail
