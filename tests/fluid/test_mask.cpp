@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "plexus/common/error.hpp"
+#include "plexus/fluid/inlet.hpp"
 #include "plexus/fluid/mask.hpp"
 
 namespace plexus::fluid {
@@ -216,6 +217,27 @@ TEST(Mask, RefusesBadExtrusion) {
   EXPECT_THROW(mask_geometry(path, extrusion(1e-6, 1e-6, 0)), Error);
   EXPECT_THROW(mask_geometry(path, extrusion(1e-6, 1e-6, 2, 1.0)), Error);
   EXPECT_THROW(mask_geometry(path, extrusion(1e-6, 1e-4, 2)), Error);  // fewer than one cell
+}
+
+}  // namespace
+}  // namespace plexus::fluid
+
+namespace plexus::fluid {
+namespace {
+
+TEST(Mask, SyntheticPlexusIsAccepted) {
+  // configs/geometry/plexus_synthetic.png: 800 x 200 px at 0.5 um (scripts/make_plexus_mask.py).
+  MaskExtrusion e;
+  e.pixel_size = 0.5e-6;
+  e.dx = 1e-6;
+  e.depth = 6;
+  e.peak_velocity = 0.01;
+  const Geometry g = mask_geometry(std::string(PLEXUS_SOURCE_DIR) + "/configs/geometry/plexus_synthetic.png", e);
+  EXPECT_EQ(g.nx, 400);
+  EXPECT_EQ(g.ny, 100);
+  // The script reports 47.4 % fluid pixels; resampling to 1 um moves it by well under 1 %.
+  EXPECT_NEAR(g.fluid_fraction(), 0.474, 0.01);
+  EXPECT_GE(poiseuille_inlet_profile(g).openings, 2);
 }
 
 }  // namespace
