@@ -1,0 +1,93 @@
+"""The Python codec against the golden files: decodes each to the values of
+coupler/protocol/tools/golden_examples.hpp and re-encodes it byte for byte.
+Exit 77 (CTest: skipped) when numpy or pyzmq is missing."""
+import os
+import sys
+
+try:
+    import numpy as np
+    import zmq  # noqa: F401  (the participant helpers need it)
+except ImportError as missing:
+    print(f"SKIPPED: {missing}; install python3-numpy and python3-zmq for /usr/bin/python3")
+    sys.exit(77)
+
+import plexus_protocol as pp
+
+golden = sys.argv[1]
+SESSION = 0x0123456789ABCDEF
+failures = 0
+passes = 0
+
+
+def check(condition, what):
+    global failures, passes
+    passes += 1 if condition else 0
+    if not condition:
+        failures += 1
+        print("FAIL:", what)
+
+
+def frames_of(name):
+    with open(os.path.join(golden, name + ".bin"), "rb") as f:
+        return pp.read_container(f.read())
+
+
+def container(frames):
+    return b"".join(len(bytes(f)).to_bytes(4, "little") + bytes(f) for f in frames)
+
+
+names = ["hello", "welcome", "config", "step", "positions_forces", "velocities", "step_done", "checkpoint",
+         "checkpoint_done", "output", "output_done", "error", "abort", "bye"]
+for name in names:
+    frames = frames_of(name)
+    msg = pp.decode(frames)
+    check(msg.type == name.upper(), f"{name}: type {msg.type}")
+    check(container(pp.encode(msg)) == container(frames), f"{name}: re-encoding differs from the golden bytes")
+
+hello = pp.decode(frames_of("hello"))
+check(hello.session == 0 and hello.sequence == 0, "hello: session 0, sequence 0")
+check(hello.map == {"role": "membrane/0", "protocol_major": 1, "protocol_minor": 0,
+                    "software_version": "plexus 0.1.0", "capabilities": "checkpoint\noutput"}, f"hello map {hello.map}")
+check(container(pp.encode(pp.hello("membrane/0", "plexus 0.1.0", ["checkpoint", "output"]))) ==
+      container(frames_of("hello")), "hello built in Python differs from the golden bytes")
+
+welcome = pp.decode(frames_of("welcome"))
+check(welcome.session == SESSION, "welcome session")
+check(welcome.map["config"] == "[cells]\ncount = 1\n", "welcome config")
+check(bytes(welcome.field("geometry").data.ravel()) == b"\x00\x01\xff\x7f", "welcome geometry attachment")
+
+pf = pp.decode(frames_of("positions_forces"))
+check((pf.step, pf.time, pf.dt, pf.sequence) == (12, 1.2e-6, 1.0e-7, 4), "positions_forces header")
+check(np.array_equal(pf.field("positions").data, np.array([[1e-6, 2e-6, 3e-6], [4e-6, 5e-6, 6e-6]])), "positions")
+check(np.array_equal(pf.field("forces").data, np.array([[1e-12, -2e-12, 0.5e-12], [0, 0, -1e-12]])), "forces")
+check(pf.field("positions").unit == "m" and pf.field("forces").unit == "N", "SI units")
+built = pp.positions_forces(12, 1.2e-6, 1.0e-7, pf.field("positions").data, pf.field("forces").data, "membrane/0")
+built.session, built.sequence = SESSION, 4
+check(container(pp.encode(built)) == container(frames_of("positions_forces")), "positions_forces built in Python")
+
+u = pp.decode(frames_of("velocities")).field("velocities")
+check(u.unit == "m/s" and np.array_equal(u.data, [[1e-4, 0, -2.5e-5], [3e-4, 1e-5, 0]]), "velocities")
+
+err = pp.decode(frames_of("error"))
+check(err.map["fault"] == "major_mismatch" and err.map["peer"] == "membrane/0", f"error map {err.map}")
+
+# Refusals, as in the C++ decoder.
+bad = [b"GET / HTTP/1.1"] + frames_of("step")[1:]
+for frames, fault in [(bad, "bad_magic"), ([frames_of("step")[0][:30]] + frames_of("step")[1:], "truncated"),
+                      (frames_of("positions_forces")[:-1], "frame_count"),
+                      (frames_of("positions_forces")[:3] + [frames_of("positions_forces")[3][:-8]], "field_mismatch")]:
+    try:
+        pp.decode(frames)
+        check(False, f"{fault} accepted")
+    except pp.DecodeError as e:
+        check(e.fault == fault, f"expected {fault}, got {e.fault}")
+major2 = bytearray(frames_of("step")[0])
+major2[4] = 2
+try:
+    pp.decode([bytes(major2)] + frames_of("step")[1:])
+    check(False, "major 2 accepted")
+except pp.DecodeError as e:
+    check(e.fault == "major_mismatch" and e.got == "protocol 2.0", f"major mismatch: {e}")
+
+print(f"{passes} passed, {failures} failed")
+sys.exit(1 if failures else 0)
