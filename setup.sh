@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # plexus set-up: installs the Debian packages it needs, configures and builds, then does one job.
-#   ./setup.sh run     build, then run the main scene (configs/main.toml) into runs/main
+#   ./setup.sh run     build, then run the main scene into runs/main (PLEXUS_SCENE=... to choose another)
 #   ./setup.sh test    build, then run the default test suite (labels unit + integration)
 #   ./setup.sh long    build, then run the long validations (label long)
 #   ./setup.sh bench   build, then run the benchmarks in bench/
@@ -35,6 +35,6 @@ case "$job" in
   test)  ctest --test-dir "$BUILD_DIR" -L 'unit|integration' --output-on-failure -j "$JOBS" "$@" ;;
   long)  ctest --test-dir "$BUILD_DIR" -L long --output-on-failure "$@" ;;
   bench) bench/run_all.sh "$BUILD_DIR" "$@" ;;
-  run)   "$BUILD_DIR"/coupler/plexus run configs/main.toml --out runs/main "$@" ;;
+  run)   "$BUILD_DIR"/bin/plexus run "${PLEXUS_SCENE:-configs/pillars_channel.toml}" --out runs/main "$@" ;;
   *) echo "usage: ./setup.sh run|test|long|bench|build" >&2; exit 2 ;;
 esac

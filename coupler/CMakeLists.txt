@@ -1,1 +1,20 @@
-# populated by the component's work
+# The coupler's scene sections (no physics: the coupler knows only the protocol).
+add_library(plexus_coupler_scene src/scene.cpp)
+add_library(plexus::coupler_scene ALIAS plexus_coupler_scene)
+target_include_directories(plexus_coupler_scene PUBLIC include)
+target_link_libraries(plexus_coupler_scene PUBLIC plexus::common PRIVATE plexus::options)
+
+# Programs go to <build>/bin.
+set(PLEXUS_BIN_DIR ${PROJECT_BINARY_DIR}/bin CACHE INTERNAL "")
+
+# The launcher: `plexus check` validates every section of a scene, so it links the scene readers
+# of both participants; `plexus run` only starts processes.
+add_executable(plexus launcher/main.cpp launcher/process.cpp)
+target_link_libraries(plexus PRIVATE plexus::coupler_scene plexus::fluid plexus::membrane CLI11::CLI11 plexus::options)
+set_target_properties(plexus PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PLEXUS_BIN_DIR})
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/coupler_main.cpp AND TARGET plexus::transport)
+  add_executable(plexus-coupler src/coupler_main.cpp src/step_loop.cpp)
+  target_link_libraries(plexus-coupler PRIVATE plexus::coupler_scene plexus::transport plexus::io CLI11::CLI11 plexus::options)
+  set_target_properties(plexus-coupler PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PLEXUS_BIN_DIR})
+endif()

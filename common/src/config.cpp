@@ -11,6 +11,12 @@ ConfigNode::ConfigNode(const toml::table& table, std::string path)
 
 bool ConfigNode::has(const std::string& key) const { return table_->contains(key); }
 
+std::vector<std::string> ConfigNode::keys() const {
+  std::vector<std::string> out;
+  for (const auto& [k, v] : *table_) out.emplace_back(k.str());
+  return out;
+}
+
 void ConfigNode::fail(const std::string& key, const std::string& cause, const std::string& fix) const {
   throw ConfigError(key_path(key), cause, fix);
 }
@@ -167,9 +173,7 @@ std::vector<ConfigNode> ConfigNode::table_array(const std::string& key) {
 }
 
 void ConfigNode::finish() const {
-  std::vector<std::string> known;
-  for (const auto& [k, v] : *table_) known.emplace_back(k.str());
-  for (const auto& k : known) {
+  for (const auto& k : keys()) {
     if (!used_->count(k)) {
       std::string others;
       for (const auto& u : *used_) others += (others.empty() ? "" : ", ") + u;

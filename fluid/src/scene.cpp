@@ -3,6 +3,10 @@
 #include <cmath>
 #include <sstream>
 
+#include "plexus/fluid/inlet.hpp"
+#include "plexus/fluid/mask.hpp"
+#include "plexus/fluid/shapes.hpp"
+
 namespace plexus::fluid {
 namespace {
 
@@ -143,14 +147,14 @@ FluidReport report(const FluidScene& s, const Geometry* g) {
   const double u = s.peak_velocity > 0 ? s.peak_velocity : s.wall_velocity;
   r.velocity_lattice = s.units.velocity(u);
   r.mach = r.velocity_lattice / cs;
-  // Characteristic length: the extent across the flow (y for an x flow), or the whole
-  // gap for moving walls (the largest non-periodic extent).
-  int across = s.ny;
-  if (s.shape == Shape::Mask && g) across = g->ny;
-  for (int a = 1; a < 3; ++a) {
-    const int n = a == 1 ? s.ny : s.nz;
-    if (s.faces[2 * a].kind == BoundaryKind::MovingWall) across = n;
-  }
+  // Characteristic length: the smallest wall-bounded extent across the flow (x), i.e. the gap
+  // between plates or moving walls; the whole y extent if y and z are both periodic.
+  const int ny = (s.shape == Shape::Mask && g) ? g->ny : s.ny;
+  const int nz = (s.shape == Shape::Mask && g) ? g->nz : s.nz;
+  int across = 0;
+  if (s.faces[2].kind != BoundaryKind::Periodic) across = ny;
+  if (s.faces[4].kind != BoundaryKind::Periodic && (across == 0 || nz < across)) across = nz;
+  if (across == 0) across = ny;
   r.length = across * r.dx;
   r.reynolds = u * r.length * s.density / s.viscosity;
   if (g) {
@@ -171,6 +175,41 @@ std::string format_report(const FluidReport& r) {
     o << "       lattice " << r.cells << " cells, " << r.fluid_cells << " fluid (" << 100.0 * r.fluid_cells / r.cells
       << " % fluid fraction)\n";
   return o.str();
+}
+
+}  // namespace plexus::fluid
+
+namespace plexus::fluid {
+
+Geometry build_geometry(const FluidScene& s) {
+  Geometry g;
+  if (s.shape == Shape::Mask) {
+    MaskExtrusion e;
+    e.pixel_size = s.mask.pixel_size;
+    e.dx = s.units.dx();
+    e.depth = s.mask.depth;
+    e.threshold = s.mask.threshold;
+    e.fluid = s.mask.fluid_is_light ? FluidColour::Light : FluidColour::Dark;
+    e.peak_velocity = s.faces[0].peak_velocity;
+    g = mask_geometry(s.mask.image.string(), e);
+  } else {
+    std::vector<Pillar> pillars;
+    for (const auto& p : s.pillars) pillars.push_back({p.x, p.y, p.radius});
+    g = s.shape == Shape::Box ? closed_box({s.nx, s.ny, s.nz})
+                              : pillar_channel({s.nx, s.ny, s.nz}, pillars,
+                                               s.faces[2].kind == BoundaryKind::Periodic, periodic_ends());
+  }
+  // The scene's boundaries replace the generator's defaults (a mask keeps its inlet, outlet and walls
+  // unless the scene says otherwise).
+  g.faces = s.faces;
+  g.dx = s.units.dx();
+  check_faces(g);
+  set_inlet_profile(g);
+  if (s.faces[0].kind == BoundaryKind::VelocityInlet && !inlet_reaches_outlet(g))
+    throw Error("no fluid path joins the inlet (x = 0) to the outlet (x = " + std::to_string(g.nx - 1) + ")",
+                "open a passage between the left and right edges of the geometry (move or shrink the pillars, "
+                "or check the mask threshold and fluid colour)");
+  return g;
 }
 
 }  // namespace plexus::fluid

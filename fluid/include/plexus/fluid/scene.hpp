@@ -67,7 +67,7 @@ struct FluidReport {
   double tau, nu_lattice;
   double velocity_lattice;         // characteristic velocity (peak inlet, wall, or 0)
   double mach;                     // velocity_lattice / c_s
-  double reynolds;                 // U L / nu with L the open width across the flow
+  double reynolds;                 // U L / nu, L the smallest wall-bounded extent across x
   double length;                   // L in m
   std::size_t cells, fluid_cells;  // after build_geometry; 0 before
 };

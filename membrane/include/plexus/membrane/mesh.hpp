@@ -4,7 +4,7 @@
 #include <array>
 #include <vector>
 
-#include <Eigen/Core>
+#include <Eigen/Dense>  // Core + Geometry (cross) + LU (determinant), used by every membrane file
 
 namespace plexus::membrane {
 

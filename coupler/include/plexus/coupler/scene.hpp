@@ -1,0 +1,52 @@
+// The coupler's part of a scene: [scene], [time], [output], [checkpoint], [coupling];
+// and the split of the file into what each participant receives in WELCOME.
+//
+//   [time]        duration = "40 ms"   or   steps = 1000 (exactly one)
+//   [output]      interval = "1 ms" (or every = N steps); fluid = ["velocity", "pressure", "solid"];
+//                 cells = true (positions, triangles, forces) ; no [output]: nothing written
+//   [checkpoint]  interval = "10 ms" (or every = N steps)
+//   [coupling]    endpoint = "tcp://*:5555" (coupler binds; default ipc://<run dir>/coupler.sock)
+//                 connect = "tcp://head-node:5555" (what participants connect to; default = endpoint)
+//                 step_timeout = "60 s"; connect_timeout = "30 s"; heartbeat = "1 s"
+//                 curve = true; server_key = "keys/coupler.key"; allowed_keys = ["keys/fluid.pub", ...]
+#pragma once
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <toml++/toml.h>
+
+#include "plexus/common/config.hpp"
+
+namespace plexus::coupler {
+
+struct CouplerScene {
+  std::string name, description;
+  std::optional<double> duration;       // s
+  std::optional<std::int64_t> steps;
+  // Output and checkpoints: an interval in seconds or in steps (0 = none).
+  double output_interval = 0;
+  std::int64_t output_every = 0;
+  std::vector<std::string> fluid_fields;
+  bool cell_output = false;
+  double checkpoint_interval = 0;
+  std::int64_t checkpoint_every = 0;
+  // Coupling.
+  std::string endpoint;  // empty: ipc in the run directory
+  std::string connect;   // empty: same as endpoint
+  double step_timeout = 60, connect_timeout = 30, heartbeat = 1;  // s
+  bool curve = false;
+  std::filesystem::path server_key;
+  std::vector<std::filesystem::path> allowed_keys;
+  // Which participants the scene needs.
+  bool has_fluid = false, has_cells = false;
+};
+
+// Reads the coupler's sections and refuses unknown top-level sections.
+CouplerScene read_coupler_scene(ConfigNode& root, const std::filesystem::path& scene_dir);
+
+// The text each participant gets in WELCOME: its own sections plus [output] and [time].
+std::string participant_config(const toml::table& root, const std::string& role);
+
+}  // namespace plexus::coupler

@@ -1,0 +1,146 @@
+// plexus: the launcher.
+//   plexus check SCENE.toml            validate without running; print lattice and membrane numbers
+//   plexus run SCENE.toml --out DIR    start the coupler and the participants the scene needs on this
+//                                      machine, relay their output, stop them cleanly
+//   plexus run --restart DIR           resume the run in DIR from its last checkpoint
+// On separate nodes, start plexus-coupler, plexus-fluid and plexus-membrane by hand instead
+// (README, "Running on several nodes").
+#include <CLI/CLI.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "plexus/common/config.hpp"
+#include "plexus/coupler/scene.hpp"
+#include "plexus/fluid/scene.hpp"
+#include "plexus/membrane/scene.hpp"
+#include "process.hpp"
+
+namespace fs = std::filesystem;
+using namespace plexus;
+
+namespace {
+
+// Validates every section of the scene (what each participant will read) and prints the numbers.
+int check(const fs::path& scene_path) {
+  const ConfigDocument doc = load_config_file(scene_path.string());
+  ConfigNode root(doc.root, "");
+  const fs::path dir = scene_path.parent_path();
+  coupler::CouplerScene cs = coupler::read_coupler_scene(root, dir);
+  std::cout << "scene: " << (cs.name.empty() ? scene_path.stem().string() : cs.name) << "\n";
+  double dt = 0, viscosity = 0, gamma = 0;
+  if (cs.has_fluid) {
+    ConfigNode fluid_root(doc.root, "");
+    fluid::FluidScene fs_ = fluid::read_fluid_scene(fluid_root, dir);
+    const fluid::Geometry g = fluid::build_geometry(fs_);
+    const fluid::FluidReport r = fluid::report(fs_, &g);
+    std::cout << fluid::format_report(r);
+    dt = r.dt;
+    viscosity = fs_.viscosity;
+    // Characteristic shear rate for Ca: the wall shear rate, 4 U / L for a Poiseuille inlet of
+    // peak U, 2 U / L between walls moving at +-U.
+    gamma = fs_.peak_velocity > 0 ? 4 * fs_.peak_velocity / r.length : 2 * fs_.wall_velocity / r.length;
+  }
+  if (cs.has_cells) {
+    ConfigNode membrane_root(doc.root, "");
+    membrane::MembraneScene ms = membrane::read_membrane_scene(membrane_root, dir);
+    if (cs.has_fluid) {
+      std::cout << membrane::format_report(ms, viscosity, dt);
+      // Ca = mu gamma r / ks (validation-data.md section 1).
+      const auto& v = ms.cells.front().mesh.vertices;
+      const double radius = 0.5 * (v.rowwise().maxCoeff() - v.rowwise().minCoeff()).maxCoeff();
+      std::cout << "          Ca = " << viscosity * gamma * radius / ms.moduli.ks << " (mu gamma r / ks, gamma = "
+                << gamma << " 1/s, r = " << radius * 1e6 << " um)\n";
+    } else {
+      std::cout << "membrane: " << ms.cells.size() << " cells (membrane-only scene: quasi-static)\n";
+    }
+  }
+  if (cs.duration && dt > 0)
+    std::cout << "time: " << *cs.duration << " s = " << std::llround(*cs.duration / dt) << " steps\n";
+  std::cout << "check: ok\n";
+  return 0;
+}
+
+fs::path find_program(const std::string& name) {
+  const fs::path here = launcher::executable_dir();
+  for (const fs::path& p : {here / name, here / ".." / "bin" / name})
+    if (fs::exists(p)) return fs::canonical(p);
+  throw Error("cannot find the program " + name + " next to " + here.string(), "build the project (./setup.sh build)");
+}
+
+int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string endpoint, double grace) {
+  if (!restart.empty()) {
+    out = restart;
+    scene_path = restart / "scene.toml";
+    if (!fs::exists(scene_path))
+      throw Error("no scene.toml in " + restart.string(), "give the run directory of an earlier plexus run");
+  }
+  const ConfigDocument doc = load_config_file(scene_path.string());
+  ConfigNode root(doc.root, "");
+  const coupler::CouplerScene cs = coupler::read_coupler_scene(root, scene_path.parent_path());
+  fs::create_directories(out);
+  out = fs::canonical(out);
+  if (restart.empty()) fs::copy_file(scene_path, out / "scene.toml", fs::copy_options::overwrite_existing);
+  if (endpoint.empty()) endpoint = cs.endpoint.empty() ? "ipc://" + (out / "coupler.sock").string() : cs.endpoint;
+  std::string connect = cs.connect.empty() ? endpoint : cs.connect;
+  if (connect.rfind("tcp://*", 0) == 0) connect = "tcp://127.0.0.1" + connect.substr(7);
+
+  std::vector<launcher::Child> children;
+  std::vector<std::string> coupler_args{find_program("plexus-coupler").string(), "--scene",
+                                        fs::absolute(scene_path).string(), "--out", out.string(), "--endpoint", endpoint};
+  if (!restart.empty()) coupler_args.push_back("--restart");
+  children.push_back(launcher::spawn("coupler", coupler_args, out / "coupler.log"));
+  if (cs.has_fluid)
+    children.push_back(launcher::spawn(
+        "fluid", {find_program("plexus-fluid").string(), "--connect", connect, "--out", out.string()},
+        out / "fluid.log"));
+  if (cs.has_cells)
+    children.push_back(launcher::spawn("membrane/0",
+                                       {find_program("plexus-membrane").string(), "--connect", connect, "--out",
+                                        out.string()},
+                                       out / "membrane.log"));
+  const auto failed = launcher::supervise(children, grace);
+  if (failed.empty()) {
+    std::cout << "plexus: run finished; results in " << out.string() << "\n";
+    return 0;
+  }
+  std::cout << "plexus: run FAILED (first failure: " << failed.front() << "); logs and the results written so far are in "
+            << out.string() << "\n";
+  return 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"plexus: red blood cells in microvessels (lattice Boltzmann + FEM membranes over ZeroMQ)"};
+  app.require_subcommand(1);
+  std::string scene;
+  auto* check_cmd = app.add_subcommand("check", "validate a scene without running it");
+  check_cmd->add_option("scene", scene, "scene file (TOML)")->required()->check(CLI::ExistingFile);
+  auto* run_cmd = app.add_subcommand("run", "run a scene on this machine");
+  std::string out, restart, endpoint;
+  double grace = 10;
+  run_cmd->add_option("scene", scene, "scene file (TOML)")->check(CLI::ExistingFile);
+  run_cmd->add_option("--out", out, "run directory (created)");
+  run_cmd->add_option("--restart", restart, "resume the run in this directory from its last checkpoint")
+      ->check(CLI::ExistingDirectory);
+  run_cmd->add_option("--endpoint", endpoint, "coupler endpoint (default: ipc in the run directory)");
+  run_cmd->add_option("--grace", grace, "seconds the others get to exit after one fails")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (*check_cmd) return check(scene);
+    if (restart.empty() && (scene.empty() || out.empty())) {
+      std::cerr << "plexus run: give SCENE.toml and --out DIR, or --restart DIR\n";
+      return 2;
+    }
+    return run(scene, out, restart, endpoint, grace);
+  } catch (const Error& e) {
+    std::cerr << "plexus: error: " << e.message() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "plexus: error: " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,138 @@
+#include "process.hpp"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <csignal>
+#include <cstring>
+#include <iostream>
+
+#include "plexus/common/error.hpp"
+
+namespace plexus::launcher {
+namespace {
+
+void relay(Child& c, bool flush_all) {
+  char buf[4096];
+  for (;;) {
+    const ssize_t n = read(c.output_fd, buf, sizeof buf);
+    if (n <= 0) break;
+    if (c.log_fd >= 0) (void)!write(c.log_fd, buf, static_cast<size_t>(n));
+    c.pending.append(buf, static_cast<size_t>(n));
+  }
+  std::size_t start = 0, nl;
+  while ((nl = c.pending.find('\n', start)) != std::string::npos) {
+    std::cout << "[" << c.role << "] " << c.pending.substr(start, nl - start) << "\n";
+    start = nl + 1;
+  }
+  c.pending.erase(0, start);
+  if (flush_all && !c.pending.empty()) {
+    std::cout << "[" << c.role << "] " << c.pending << "\n";
+    c.pending.clear();
+  }
+  std::cout.flush();
+}
+
+bool reap(Child& c) {
+  int status = 0;
+  if (!c.running || waitpid(c.pid, &status, WNOHANG) != c.pid) return false;
+  c.running = false;
+  c.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  relay(c, true);
+  return true;
+}
+
+}  // namespace
+
+std::filesystem::path executable_dir() {
+  return std::filesystem::canonical("/proc/self/exe").parent_path();
+}
+
+Child spawn(const std::string& role, const std::vector<std::string>& argv, const std::filesystem::path& log_file) {
+  int fds[2];
+  if (pipe(fds) != 0) throw Error("cannot create a pipe for " + role + ": " + std::strerror(errno), "check ulimit -n");
+  const pid_t pid = fork();
+  if (pid < 0) throw Error("cannot start " + role + ": " + std::strerror(errno), "check the process limit (ulimit -u)");
+  if (pid == 0) {
+    dup2(fds[1], STDOUT_FILENO);
+    dup2(fds[1], STDERR_FILENO);
+    close(fds[0]);
+    close(fds[1]);
+    setpgid(0, 0);  // its own group: a Ctrl-C goes to the launcher, which stops the run in order
+    std::vector<char*> args;
+    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    execv(args[0], args.data());
+    std::fprintf(stderr, "cannot execute %s: %s\n", args[0], std::strerror(errno));
+    _exit(127);
+  }
+  close(fds[1]);
+  fcntl(fds[0], F_SETFL, O_NONBLOCK);
+  Child c;
+  c.role = role;
+  c.pid = pid;
+  c.output_fd = fds[0];
+  c.log_fd = open(log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  c.running = true;
+  return c;
+}
+
+namespace {
+volatile sig_atomic_t interrupted = 0;
+void on_signal(int) { interrupted = 1; }
+}  // namespace
+
+std::vector<std::string> supervise(std::vector<Child>& children, double grace_seconds) {
+  using clock = std::chrono::steady_clock;
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  std::vector<std::string> failed;
+  bool stopping = false;
+  clock::time_point deadline{};
+  int signal_stage = 0;
+  for (;;) {
+    std::vector<pollfd> fds;
+    for (auto& c : children)
+      if (c.running) fds.push_back({c.output_fd, POLLIN, 0});
+    if (fds.empty()) break;
+    poll(fds.data(), fds.size(), 100);
+    for (auto& c : children) {
+      if (!c.running) continue;
+      relay(c, false);
+      if (reap(c) && c.exit_code != 0) {
+        failed.push_back(c.role);
+        std::cout << "plexus: " << c.role << " exited with status " << c.exit_code << "\n";
+      }
+    }
+    if (interrupted && !stopping) {
+      std::cout << "plexus: interrupted, stopping the run\n";
+      failed.push_back("launcher (interrupted)");
+      for (auto& c : children)
+        if (c.running) kill(c.pid, SIGTERM);
+    }
+    if (!failed.empty() && !stopping) {
+      stopping = true;
+      deadline = clock::now() + std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(grace_seconds));
+    }
+    if (stopping && clock::now() > deadline && signal_stage < 2) {
+      for (auto& c : children)
+        if (c.running) {
+          std::cout << "plexus: " << c.role << " did not exit in time, sending " << (signal_stage ? "KILL" : "TERM") << "\n";
+          kill(c.pid, signal_stage ? SIGKILL : SIGTERM);
+        }
+      ++signal_stage;
+      deadline = clock::now() + std::chrono::seconds(2);
+    }
+  }
+  for (auto& c : children) {
+    close(c.output_fd);
+    if (c.log_fd >= 0) close(c.log_fd);
+  }
+  return failed;
+}
+
+}  // namespace plexus::launcher

@@ -1,0 +1,33 @@
+// Child processes of the launcher: started with their output teed to a log file and to the
+// terminal with a "[role]" prefix, watched together, stopped with TERM then KILL.
+#pragma once
+#include <sys/types.h>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace plexus::launcher {
+
+struct Child {
+  std::string role;
+  pid_t pid = -1;
+  int output_fd = -1;   // read end of the child's stdout+stderr
+  int log_fd = -1;      // role.log in the run directory
+  std::string pending;  // partial line not yet printed
+  bool running = false;
+  int exit_code = 0;    // exit status, or 128 + signal
+};
+
+// Starts argv[0] (an executable path) with the rest as arguments.
+Child spawn(const std::string& role, const std::vector<std::string>& argv, const std::filesystem::path& log_file);
+
+// Relays output and reaps children until all have exited. When one exits non-zero, the
+// others get grace_seconds to exit by themselves (they are told by the coupler), then TERM,
+// then KILL. Returns the roles in the order they failed (empty: all exited 0).
+std::vector<std::string> supervise(std::vector<Child>& children, double grace_seconds);
+
+// Directory of the running executable (siblings plexus-fluid etc. live there or in ../fluid).
+std::filesystem::path executable_dir();
+
+}  // namespace plexus::launcher

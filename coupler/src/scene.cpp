@@ -1,0 +1,100 @@
+#include "plexus/coupler/scene.hpp"
+
+#include <set>
+#include <sstream>
+
+namespace plexus::coupler {
+namespace {
+
+const std::set<std::string> fluid_sections{"domain", "geometry", "boundaries", "fluid"};
+const std::set<std::string> membrane_sections{"membrane", "cells", "loads"};
+const std::set<std::string> shared_sections{"output", "time"};
+const std::set<std::string> coupler_sections{"scene", "time", "output", "checkpoint", "coupling"};
+
+// An interval given as a time ("1 ms") or as a step count (every = 10), not both.
+void interval(ConfigNode& node, double& seconds, std::int64_t& every) {
+  if (node.has("interval") && node.has("every"))
+    node.fail("every", "both interval and every are given", "keep one of them");
+  seconds = node.quantity_or("interval", dim::time, 0.0);
+  every = node.integer_or("every", 0);
+  if (seconds < 0) node.fail("interval", "must be positive", "give e.g. interval = \"1 ms\"");
+  if (every < 0) node.fail("every", "must be positive", "give e.g. every = 100");
+}
+
+}  // namespace
+
+CouplerScene read_coupler_scene(ConfigNode& root, const std::filesystem::path& scene_dir) {
+  CouplerScene s;
+  for (const auto& key : root.keys())
+    if (!coupler_sections.count(key) && !fluid_sections.count(key) && !membrane_sections.count(key))
+      root.fail(key, "unknown section",
+                "remove it or check its spelling; sections are scene, time, output, checkpoint, coupling, "
+                "domain, geometry, boundaries, fluid, membrane, cells, loads");
+  if (auto scene = root.optional_table("scene")) {
+    s.name = scene->string_or("name", "");
+    s.description = scene->string_or("description", "");
+    scene->finish();
+  }
+
+  ConfigNode time = root.table("time");
+  s.duration = time.optional_quantity("duration", dim::time);
+  if (time.has("steps")) s.steps = time.integer("steps");
+  if (s.duration.has_value() == s.steps.has_value())
+    time.fail("duration", "give exactly one of duration and steps", "write duration = \"40 ms\" or steps = 1000");
+  if (s.duration && !(*s.duration > 0)) time.fail("duration", "must be positive", "give e.g. duration = \"40 ms\"");
+  if (s.steps && *s.steps <= 0) time.fail("steps", "must be positive", "give e.g. steps = 1000");
+  time.finish();
+
+  if (auto output = root.optional_table("output")) {
+    interval(*output, s.output_interval, s.output_every);
+    s.fluid_fields = output->string_array_or("fluid", {});
+    for (const auto& f : s.fluid_fields)
+      if (f != "velocity" && f != "pressure" && f != "solid")
+        output->fail("fluid", "unknown field \"" + f + "\"", "choose among \"velocity\", \"pressure\", \"solid\"");
+    s.cell_output = output->boolean_or("cells", false);
+    if (s.output_interval == 0 && s.output_every == 0 && (!s.fluid_fields.empty() || s.cell_output))
+      output->fail("interval", "fields are asked for but no interval", "add interval = \"1 ms\" or every = 100");
+    output->finish();
+  }
+  if (auto cp = root.optional_table("checkpoint")) {
+    interval(*cp, s.checkpoint_interval, s.checkpoint_every);
+    cp->finish();
+  }
+  if (auto c = root.optional_table("coupling")) {
+    s.endpoint = c->string_or("endpoint", "");
+    s.connect = c->string_or("connect", "");
+    s.step_timeout = c->quantity_or("step_timeout", dim::time, s.step_timeout);
+    s.connect_timeout = c->quantity_or("connect_timeout", dim::time, s.connect_timeout);
+    s.heartbeat = c->quantity_or("heartbeat", dim::time, s.heartbeat);
+    c->require_range("step_timeout", s.step_timeout, 0.1, 86400, "give e.g. step_timeout = \"60 s\"");
+    c->require_range("connect_timeout", s.connect_timeout, 0.1, 3600, "give e.g. connect_timeout = \"30 s\"");
+    c->require_range("heartbeat", s.heartbeat, 0.01, 60, "give e.g. heartbeat = \"1 s\"");
+    s.curve = c->boolean_or("curve", false);
+    if (s.curve) {
+      s.server_key = scene_dir / c->string("server_key");
+      for (const auto& k : c->string_array_or("allowed_keys", {})) s.allowed_keys.push_back(scene_dir / k);
+      if (s.allowed_keys.empty())
+        c->fail("allowed_keys", "CURVE is on but no participant key is allowed",
+                "list the participants' public key files, e.g. allowed_keys = [\"keys/fluid.pub\"]");
+    }
+    c->finish();
+  }
+
+  s.has_fluid = root.has("fluid");
+  s.has_cells = root.has("cells");
+  return s;
+}
+
+std::string participant_config(const toml::table& root, const std::string& role) {
+  const auto& own = role == "fluid" ? fluid_sections : membrane_sections;
+  toml::table part;
+  for (const auto& [key, value] : root) {
+    const std::string k(key.str());
+    if (own.count(k) || shared_sections.count(k)) part.insert(k, value);
+  }
+  std::ostringstream out;
+  out << part;
+  return out.str();
+}
+
+}  // namespace plexus::coupler

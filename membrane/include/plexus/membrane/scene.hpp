@@ -1,0 +1,39 @@
+// The membrane's part of a scene: [membrane] and [[cells]]. SI units throughout.
+//
+//   [membrane]  law = "skalak" | "neo-hookean"; parameters = "human" | "seed" | "custom"
+//               any modulus may be given to override the set: ks = "15.9 uN/m", ka, volume,
+//               local_area, global_area (N/m) and bending = "2e-19 J"
+//   [[cells]]   shape = "sphere" | "human" | "zebrafish" | "file"; subdivisions = 3
+//               sphere: radius = "4 um"; zebrafish: long_axis, short_axis, thickness (defaults:
+//               the assumed values in generators.hpp); file: mesh = "meshes/cell.ply", scale = 1
+//               center = ["20 um", "30 um", "5 um"]; rotation = ["0 deg", "0 deg", "30 deg"]
+//               (about x, then y, then z)
+#pragma once
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "plexus/common/config.hpp"
+#include "plexus/membrane/mesh.hpp"
+#include "plexus/membrane/moduli.hpp"
+
+namespace plexus::membrane {
+
+struct CellSpec {
+  std::string shape;
+  Mesh mesh;  // placed in the domain (m)
+};
+
+struct MembraneScene {
+  Moduli moduli;
+  std::string parameter_set;
+  std::vector<CellSpec> cells;
+};
+
+MembraneScene read_membrane_scene(ConfigNode& root, const std::filesystem::path& scene_dir);
+
+// The lines `plexus check` prints for the cells: node counts and the explicit stability
+// margin of each term (dynamics.hpp) of the first cell at this viscosity (Pa s) and dt (s).
+std::string format_report(const MembraneScene& scene, double viscosity, double dt);
+
+}  // namespace plexus::membrane

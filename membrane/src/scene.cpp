@@ -1,0 +1,102 @@
+#include "plexus/membrane/scene.hpp"
+
+#include <cmath>
+#include <sstream>
+
+#include <Eigen/Geometry>
+
+#include "plexus/membrane/dynamics.hpp"
+#include "plexus/membrane/generators.hpp"
+#include "plexus/membrane/mesh_io.hpp"
+#include "plexus/membrane/topology.hpp"
+
+namespace plexus::membrane {
+
+MembraneScene read_membrane_scene(ConfigNode& root, const std::filesystem::path& scene_dir) {
+  MembraneScene s;
+  ConfigNode m = root.table("membrane");
+  s.parameter_set = m.choice_or("parameters", {"human", "seed", "custom"}, "human");
+  s.moduli = s.parameter_set == "seed" ? seed_moduli() : s.parameter_set == "human" ? human_rbc_moduli() : Moduli{};
+  const std::string law = m.choice_or("law", {"skalak", "neo-hookean"}, "skalak");
+  s.moduli.shear_law = law == "skalak" ? ShearLaw::skalak : ShearLaw::neo_hookean;
+  if (s.moduli.shear_law == ShearLaw::neo_hookean) s.moduli.ka = 0;
+  s.moduli.ks = m.quantity_or("ks", dim::tension, s.moduli.ks);
+  s.moduli.ka = m.quantity_or("ka", dim::tension, s.moduli.ka);
+  s.moduli.volume = m.quantity_or("volume", dim::tension, s.moduli.volume);
+  s.moduli.local_area = m.quantity_or("local_area", dim::tension, s.moduli.local_area);
+  s.moduli.global_area = m.quantity_or("global_area", dim::tension, s.moduli.global_area);
+  s.moduli.bending = m.quantity_or("bending", dim::energy, s.moduli.bending);
+  try {
+    check_moduli(s.moduli);
+  } catch (const Error& e) {
+    m.fail("ks", e.what(), e.fix());
+  }
+  m.finish();
+
+  for (ConfigNode& c : root.table_array("cells")) {
+    CellSpec cell;
+    cell.shape = c.choice("shape", {"sphere", "human", "zebrafish", "file"});
+    const auto subdivisions = c.integer_or("subdivisions", 3);
+    c.require_range("subdivisions", double(subdivisions), 1, 6, "use 2 (162 nodes) to 5 (10242 nodes)");
+    const int sub = static_cast<int>(subdivisions);
+    if (cell.shape == "sphere") {
+      const double r = c.quantity("radius", dim::length);
+      c.require_range("radius", r, 1e-8, 1e-3, "give the radius, e.g. \"4 um\"");
+      cell.mesh = icosphere(sub, r);
+    } else if (cell.shape == "human") {
+      cell.mesh = evans_fung_rbc(sub);
+    } else if (cell.shape == "zebrafish") {
+      const double a = c.quantity_or("long_axis", dim::length, assumed_zebrafish_rbc_long_axis);
+      const double b = c.quantity_or("short_axis", dim::length, assumed_zebrafish_rbc_short_axis);
+      const double t = c.quantity_or("thickness", dim::length, assumed_zebrafish_rbc_thickness);
+      if (!(a >= b && b >= t && t > 0))
+        c.fail("long_axis", "the axes must satisfy long_axis >= short_axis >= thickness > 0",
+               "check the three zebrafish RBC dimensions");
+      cell.mesh = zebrafish_rbc(sub, a, b, t);
+    } else {
+      const auto path = scene_dir / c.string("mesh");
+      try {
+        cell.mesh = read_mesh(path);
+      } catch (const Error& e) {
+        c.fail("mesh", e.what(), e.fix());
+      }
+      const double scale = c.number_or("scale", 1.0);
+      transform(cell.mesh, Eigen::Matrix3d::Identity(), Vec3::Zero(), scale);
+    }
+    auto center = c.quantity_array("center", dim::length, 3);
+    Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+    if (c.has("rotation")) {
+      auto angles = c.quantity_array("rotation", dim::none, 3);
+      rotation = (Eigen::AngleAxisd(angles[2], Vec3::UnitZ()) * Eigen::AngleAxisd(angles[1], Vec3::UnitY()) *
+                  Eigen::AngleAxisd(angles[0], Vec3::UnitX()))
+                     .toRotationMatrix();
+    }
+    transform(cell.mesh, rotation, Vec3(center[0], center[1], center[2]));
+    try {
+      build_topology(cell.mesh);
+    } catch (const Error& e) {
+      c.fail("shape", e.what(), e.fix());
+    }
+    c.finish();
+    s.cells.push_back(std::move(cell));
+  }
+  return s;
+}
+
+std::string format_report(const MembraneScene& s, double viscosity, double dt) {
+  std::ostringstream o;
+  o.precision(3);
+  std::size_t nodes = 0;
+  for (const auto& c : s.cells) nodes += static_cast<std::size_t>(c.mesh.vertices.cols());
+  o << "membrane: " << s.cells.size() << " cells, " << nodes << " nodes, parameters \"" << s.parameter_set
+    << "\", Gs = " << shear_modulus(s.moduli) << " N/m, K = " << area_modulus(s.moduli) << " N/m\n";
+  if (!s.cells.empty()) {
+    const Mesh& mesh = s.cells.front().mesh;
+    const StabilityMargins m = stability_margins(make_membrane(mesh, build_topology(mesh), s.moduli), viscosity, dt);
+    o << "          relaxation time / dt: shear " << m.shear << ", area " << m.area << ", bending " << m.bending
+      << " (explicit Euler needs >> 1; smallest " << m.smallest() << ")\n";
+  }
+  return o.str();
+}
+
+}  // namespace plexus::membrane
