@@ -41,12 +41,70 @@ void check_cell(const CellSurface& c) {
   }
 }
 
+// One cell as the index refers to it.
+struct StoredCell {
+  std::string group;  // "cell_<id>"
+  std::size_t triangles;
+  xdmf::StoredArray triangle_array;
+  xdmf::NodeAttribute positions;
+  std::vector<xdmf::NodeAttribute> fields;
+};
+
+// The index entry of one snapshot: a spatial collection with one Triangle grid per cell.
+std::string snapshot_xml(const std::string& file, double time, const std::vector<StoredCell>& cells) {
+  std::string xml = "      <Grid Name=\"" + file.substr(0, file.size() - 3) +
+                    "\" GridType=\"Collection\" CollectionType=\"Spatial\">\n"
+                    "        <Time Value=\"" + xdmf::number(time) + "\"/>\n";
+  for (const StoredCell& c : cells) {
+    xml += "        <Grid Name=\"" + c.group + "\" GridType=\"Uniform\">\n"
+           "          <Topology TopologyType=\"Triangle\" NumberOfElements=\"" + std::to_string(c.triangles) + "\">\n" +
+           xdmf::data_item(c.triangle_array, "            ") +
+           "          </Topology>\n"
+           "          <Geometry GeometryType=\"XYZ\">\n" +
+           xdmf::data_item(c.positions.array, "            ") +
+           "          </Geometry>\n" +
+           xdmf::attributes(c.fields, "          ") +
+           "        </Grid>\n";
+  }
+  return xml + "      </Grid>\n";
+}
+
 }  // namespace
 
 CellSeriesWriter::CellSeriesWriter(fs::path run_dir, Precision precision)
+    : CellSeriesWriter(NoIndexYet{}, std::move(run_dir), precision) {
+  write_index();
+}
+
+CellSeriesWriter::CellSeriesWriter(NoIndexYet, fs::path run_dir, Precision precision)
     : run_dir_(std::move(run_dir)), precision_(precision) {
   prepare_output_directory(run_dir_);
-  write_index();
+}
+
+CellSeriesWriter CellSeriesWriter::resume(fs::path run_dir, Precision precision, std::int64_t restart_step) {
+  CellSeriesWriter writer(NoIndexYet{}, std::move(run_dir), precision);
+  h5::QuietErrors quiet;
+  for (const detail::StoredSnapshot& s : detail::stored_snapshots(writer.run_dir_, "cells", restart_step)) {
+    h5::Handle file = h5::open_file_read_only((writer.run_dir_ / s.file).string());
+    std::vector<StoredCell> cells;
+    for (const std::string& group_name : h5::link_names(file)) {
+      h5::Handle group = h5::check(H5Gopen2(file, group_name.c_str(), H5P_DEFAULT), H5Gclose,
+                                   "cannot open group " + group_name + " of " + s.file,
+                                   "remove snapshot files that were not written by plexus from the run directory");
+      StoredCell c{group_name, 0, {}, detail::stored_node_field(group, "positions", 1, s.file), {}};
+      c.triangle_array = detail::stored_node_field(group, "triangles", 1, s.file).array;
+      c.triangles = c.triangle_array.dims.front();
+      for (const std::string& name : h5::link_names(group)) {
+        if (name != "positions" && name != "triangles") c.fields.push_back(detail::stored_node_field(group, name, 1, s.file));
+      }
+      cells.push_back(std::move(c));
+    }
+    const double time = h5::read_double_attribute(file, "time");
+    writer.snapshots_.push_back({time, snapshot_xml(s.file, time, cells)});
+    writer.last_step_ = s.step;
+  }
+  writer.write_index();
+  return writer;
 }
 
 fs::path CellSeriesWriter::write(std::int64_t step, double time, std::span<const CellSurface> cells) {
@@ -66,9 +124,7 @@ fs::path CellSeriesWriter::write(std::int64_t step, double time, std::span<const
   const std::string name = detail::snapshot_name("cells", step);
   const fs::path path = run_dir_ / name;
   const fs::path tmp = path.string() + ".tmp";
-  const std::string stem = name.substr(0, name.size() - 3);
-  std::string grid = "      <Grid Name=\"" + stem + "\" GridType=\"Collection\" CollectionType=\"Spatial\">\n"
-                     "        <Time Value=\"" + xdmf::number(time) + "\"/>\n";
+  std::vector<StoredCell> stored;
   try {
     h5::QuietErrors quiet;
     h5::Handle file = h5::create_file(tmp.string());
@@ -83,22 +139,14 @@ fs::path CellSeriesWriter::write(std::int64_t step, double time, std::span<const
       const NodeField positions{"positions", "m", 3, c.positions};
       const xdmf::NodeAttribute x = detail::write_node_field(group, "positions", positions, {nodes}, precision_, name);
       const std::vector<hsize_t> tri_dims{triangles, 3};
-      h5::Handle tri = h5::write_dataset(group, "triangles", H5T_STD_I32LE, H5T_NATIVE_INT32, c.triangles.data(),
-                                         tri_dims);
-      std::vector<xdmf::NodeAttribute> stored;
+      h5::write_dataset(group, "triangles", H5T_STD_I32LE, H5T_NATIVE_INT32, c.triangles.data(), tri_dims);
+      std::vector<xdmf::NodeAttribute> fields;
       for (const NodeField& f : c.node_fields) {
-        stored.push_back(detail::write_node_field(group, f.name, f, {nodes}, precision_, name));
+        fields.push_back(detail::write_node_field(group, f.name, f, {nodes}, precision_, name));
       }
-      const xdmf::StoredArray tri_array{name, "/" + group_name + "/triangles", {triangles, 3}, xdmf::NumberType::Int, 4};
-      grid += "        <Grid Name=\"" + group_name + "\" GridType=\"Uniform\">\n"
-              "          <Topology TopologyType=\"Triangle\" NumberOfElements=\"" + std::to_string(triangles) + "\">\n" +
-              xdmf::data_item(tri_array, "            ") +
-              "          </Topology>\n"
-              "          <Geometry GeometryType=\"XYZ\">\n" +
-              xdmf::data_item(x.array, "            ") +
-              "          </Geometry>\n" +
-              xdmf::attributes(stored, "          ") +
-              "        </Grid>\n";
+      stored.push_back({group_name, triangles,
+                        {name, "/" + group_name + "/triangles", {triangles, 3}, xdmf::NumberType::Int, 4}, x,
+                        std::move(fields)});
     }
     file.close("cannot close " + tmp.string());
     commit_file(tmp, path);
@@ -107,8 +155,7 @@ fs::path CellSeriesWriter::write(std::int64_t step, double time, std::span<const
     fs::remove(tmp, ignored);
     throw;
   }
-  grid += "      </Grid>\n";
-  snapshots_.push_back({time, std::move(grid)});
+  snapshots_.push_back({time, snapshot_xml(name, time, stored)});
   last_step_ = step;
   write_index();
   return path;

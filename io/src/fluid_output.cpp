@@ -12,7 +12,36 @@ namespace plexus::io {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+// The index entry of one snapshot. XDMF lists the slowest index first: dimensions, origin and
+// spacing all in z y x order.
+std::string grid_xml(const std::string& file, double time, const UniformGrid& g,
+                     const std::vector<xdmf::NodeAttribute>& fields) {
+  const auto [nx, ny, nz] = g.nodes;
+  const std::string d = xdmf::number(g.dx);
+  return "      <Grid Name=\"" + file.substr(0, file.size() - 3) + "\" GridType=\"Uniform\">\n"
+         "        <Time Value=\"" + xdmf::number(time) + "\"/>\n"
+         "        <Topology TopologyType=\"3DCoRectMesh\" Dimensions=\"" + xdmf::dims_text({nz, ny, nx}) + "\"/>\n"
+         "        <Geometry GeometryType=\"ORIGIN_DXDYDZ\">\n"
+         "          <DataItem Name=\"Origin\" Dimensions=\"3\" NumberType=\"Float\" Precision=\"8\" Format=\"XML\">" +
+         xdmf::number(g.origin[2]) + " " + xdmf::number(g.origin[1]) + " " + xdmf::number(g.origin[0]) +
+         "</DataItem>\n"
+         "          <DataItem Name=\"Spacing\" Dimensions=\"3\" NumberType=\"Float\" Precision=\"8\" Format=\"XML\">" +
+         d + " " + d + " " + d + "</DataItem>\n"
+         "        </Geometry>\n" +
+         xdmf::attributes(fields, "        ") +
+         "      </Grid>\n";
+}
+
+}  // namespace
+
 FluidSeriesWriter::FluidSeriesWriter(fs::path run_dir, UniformGrid grid, Precision precision)
+    : FluidSeriesWriter(NoIndexYet{}, std::move(run_dir), grid, precision) {
+  write_index();
+}
+
+FluidSeriesWriter::FluidSeriesWriter(NoIndexYet, fs::path run_dir, UniformGrid grid, Precision precision)
     : run_dir_(std::move(run_dir)), grid_(grid), precision_(precision) {
   if (grid_.node_count() == 0) {
     throw Error("fluid output: the grid has " + std::to_string(grid_.nodes[0]) + " x " +
@@ -23,7 +52,6 @@ FluidSeriesWriter::FluidSeriesWriter(fs::path run_dir, UniformGrid grid, Precisi
     throw Error("fluid output: node spacing dx = " + xdmf::number(grid_.dx) + " m", "give a positive dx in metres");
   }
   prepare_output_directory(run_dir_);
-  write_index();
 }
 
 fs::path FluidSeriesWriter::write(std::int64_t step, double time, std::span<const NodeField> fields) {
@@ -66,25 +94,34 @@ fs::path FluidSeriesWriter::write(std::int64_t step, double time, std::span<cons
     throw;
   }
 
-  // XDMF lists the slowest index first: dimensions, origin and spacing all in z y x order.
-  const std::string d = xdmf::number(grid_.dx);
-  std::string grid = "      <Grid Name=\"" + name.substr(0, name.size() - 3) + "\" GridType=\"Uniform\">\n"
-                     "        <Time Value=\"" + xdmf::number(time) + "\"/>\n"
-                     "        <Topology TopologyType=\"3DCoRectMesh\" Dimensions=\"" +
-                     xdmf::dims_text({nz, ny, nx}) + "\"/>\n"
-                     "        <Geometry GeometryType=\"ORIGIN_DXDYDZ\">\n"
-                     "          <DataItem Name=\"Origin\" Dimensions=\"3\" NumberType=\"Float\" Precision=\"8\" "
-                     "Format=\"XML\">" + xdmf::number(grid_.origin[2]) + " " + xdmf::number(grid_.origin[1]) +
-                     " " + xdmf::number(grid_.origin[0]) + "</DataItem>\n"
-                     "          <DataItem Name=\"Spacing\" Dimensions=\"3\" NumberType=\"Float\" Precision=\"8\" "
-                     "Format=\"XML\">" + d + " " + d + " " + d + "</DataItem>\n"
-                     "        </Geometry>\n" +
-                     xdmf::attributes(stored, "        ") +
-                     "      </Grid>\n";
-  snapshots_.push_back({time, std::move(grid)});
+  snapshots_.push_back({time, grid_xml(name, time, grid_, stored)});
   last_step_ = step;
   write_index();
   return path;
+}
+
+FluidSeriesWriter FluidSeriesWriter::resume(fs::path run_dir, UniformGrid grid, Precision precision,
+                                            std::int64_t restart_step) {
+  FluidSeriesWriter writer(NoIndexYet{}, std::move(run_dir), grid, precision);
+  h5::QuietErrors quiet;
+  for (const detail::StoredSnapshot& s : detail::stored_snapshots(writer.run_dir_, "fluid", restart_step)) {
+    h5::Handle file = h5::open_file_read_only((writer.run_dir_ / s.file).string());
+    const std::vector<double> nodes = h5::read_double_array_attribute(file, "nodes");
+    const std::vector<double> origin = h5::read_double_array_attribute(file, "origin");
+    if (nodes != std::vector<double>{double(grid.nodes[0]), double(grid.nodes[1]), double(grid.nodes[2])} ||
+        h5::read_double_attribute(file, "dx") != grid.dx ||
+        origin != std::vector<double>(grid.origin.begin(), grid.origin.end())) {
+      throw Error("fluid output: " + s.file + " in " + writer.run_dir_.string() + " holds another grid",
+                  "resume into the run directory of the checkpoint, or start a new run directory");
+    }
+    std::vector<xdmf::NodeAttribute> stored;
+    for (const std::string& name : h5::link_names(file)) stored.push_back(detail::stored_node_field(file, name, 3, s.file));
+    const double time = h5::read_double_attribute(file, "time");
+    writer.snapshots_.push_back({time, grid_xml(s.file, time, grid, stored)});
+    writer.last_step_ = s.step;
+  }
+  writer.write_index();
+  return writer;
 }
 
 void FluidSeriesWriter::write_index() const {

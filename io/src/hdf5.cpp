@@ -61,8 +61,21 @@ void check(herr_t status, const std::string& what, const std::string& fix) {
   if (status < 0) fail(what, fix);
 }
 
+namespace {
+
+// Property list of type `cls` that keeps links in creation order, so a file lists its datasets
+// in the order they were written.
+Handle creation_ordered(hid_t cls) {
+  Handle plist = check(H5Pcreate(cls), H5Pclose, "cannot create a property list", "");
+  check(H5Pset_link_creation_order(plist, H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED),
+        "cannot track link creation order", "");
+  return plist;
+}
+
+}  // namespace
+
 Handle create_file(const std::string& path) {
-  return check(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose,
+  return check(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, creation_ordered(H5P_FILE_CREATE), H5P_DEFAULT), H5Fclose,
                "cannot create HDF5 file " + path, "check that the directory exists and is writable");
 }
 
@@ -72,7 +85,7 @@ Handle open_file_read_only(const std::string& path) {
 }
 
 Handle create_group(hid_t loc, const std::string& name) {
-  return check(H5Gcreate2(loc, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose,
+  return check(H5Gcreate2(loc, name.c_str(), H5P_DEFAULT, creation_ordered(H5P_GROUP_CREATE), H5P_DEFAULT), H5Gclose,
                "cannot create HDF5 group " + name, "group names must be unique and contain no '/'");
 }
 
@@ -121,6 +134,50 @@ void write_attribute(hid_t obj, const std::string& name, std::span<const double>
   const hsize_t n = values.size();
   Handle space = check(H5Screate_simple(1, &n, nullptr), H5Sclose, "cannot create a dataspace", "");
   write_attribute(obj, name, H5T_NATIVE_DOUBLE, space, values.data());
+}
+
+namespace {
+
+Handle open_attribute(hid_t obj, const std::string& name) {
+  return check(H5Aopen(obj, name.c_str(), H5P_DEFAULT), H5Aclose, "cannot open attribute " + name,
+               "the file was not written by plexus or is damaged");
+}
+
+}  // namespace
+
+double read_double_attribute(hid_t obj, const std::string& name) {
+  double value = 0;
+  check(H5Aread(open_attribute(obj, name), H5T_NATIVE_DOUBLE, &value), "cannot read attribute " + name, "");
+  return value;
+}
+
+std::int64_t read_int64_attribute(hid_t obj, const std::string& name) {
+  std::int64_t value = 0;
+  check(H5Aread(open_attribute(obj, name), H5T_NATIVE_INT64, &value), "cannot read attribute " + name, "");
+  return value;
+}
+
+std::vector<double> read_double_array_attribute(hid_t obj, const std::string& name) {
+  Handle attr = open_attribute(obj, name);
+  Handle space = check(H5Aget_space(attr), H5Sclose, "cannot read the shape of attribute " + name, "");
+  std::vector<double> values(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space)));
+  check(H5Aread(attr, H5T_NATIVE_DOUBLE, values.data()), "cannot read attribute " + name, "");
+  return values;
+}
+
+std::vector<std::string> link_names(hid_t group) {
+  H5G_info_t info;
+  check(H5Gget_info(group, &info), "cannot list an HDF5 group", "");
+  std::vector<std::string> names;
+  for (hsize_t i = 0; i < info.nlinks; ++i) {
+    const ssize_t size = H5Lget_name_by_idx(group, ".", H5_INDEX_CRT_ORDER, H5_ITER_INC, i, nullptr, 0, H5P_DEFAULT);
+    if (size < 0) fail("cannot read a link name", "");
+    std::string name(static_cast<std::size_t>(size) + 1, '\0');
+    H5Lget_name_by_idx(group, ".", H5_INDEX_CRT_ORDER, H5_ITER_INC, i, name.data(), name.size(), H5P_DEFAULT);
+    name.resize(static_cast<std::size_t>(size));
+    names.push_back(std::move(name));
+  }
+  return names;
 }
 
 }  // namespace plexus::io::h5

@@ -65,4 +65,11 @@ void write_attribute(hid_t obj, const std::string& name, double value);
 void write_attribute(hid_t obj, const std::string& name, std::int64_t value);
 void write_attribute(hid_t obj, const std::string& name, std::span<const double> values);
 
+// Reading back what the writers store (used to resume a series after a restart).
+double read_double_attribute(hid_t obj, const std::string& name);
+std::int64_t read_int64_attribute(hid_t obj, const std::string& name);
+std::vector<double> read_double_array_attribute(hid_t obj, const std::string& name);
+// Names of the links in `group`, in creation order (files made by create_file / create_group).
+std::vector<std::string> link_names(hid_t group);
+
 }  // namespace plexus::io::h5

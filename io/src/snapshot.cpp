@@ -2,7 +2,9 @@
 
 #include <plexus/common/error.hpp>
 
+#include <algorithm>
 #include <cstdio>
+#include <regex>
 #include <type_traits>
 
 namespace plexus::io::detail {
@@ -65,6 +67,40 @@ void write_time_attributes(hid_t file, std::int64_t step, double time) {
   h5::write_attribute(file, "step", step);
   h5::write_attribute(file, "time", time);
   h5::write_attribute(file, "time_unit", std::string("s"));
+}
+
+std::vector<StoredSnapshot> stored_snapshots(const std::filesystem::path& run_dir, const std::string& prefix,
+                                             std::int64_t last_step) {
+  const std::regex pattern(prefix + "_([0-9]{8,})\\.h5");
+  std::vector<StoredSnapshot> found;
+  for (const auto& entry : std::filesystem::directory_iterator(run_dir)) {
+    const std::string name = entry.path().filename().string();
+    std::smatch match;
+    if (!std::regex_match(name, match, pattern)) continue;
+    const std::int64_t step = std::stoll(match[1].str());
+    if (step <= last_step) found.push_back({step, name});
+  }
+  std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) { return a.step < b.step; });
+  return found;
+}
+
+xdmf::NodeAttribute stored_node_field(hid_t loc, const std::string& name, std::size_t node_rank,
+                                      const std::string& file) {
+  const std::string fix = "remove snapshot files that were not written by plexus from the run directory";
+  h5::Handle set = h5::check(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), H5Dclose, "cannot open dataset " + name, fix);
+  h5::Handle type = h5::check(H5Dget_type(set), H5Tclose, "cannot read the type of " + name, fix);
+  h5::Handle space = h5::check(H5Dget_space(set), H5Sclose, "cannot read the shape of " + name, fix);
+  std::vector<hsize_t> dims(static_cast<std::size_t>(std::max(H5Sget_simple_extent_ndims(space), 0)));
+  H5Sget_simple_extent_dims(space, dims.data(), nullptr);
+  const bool vector = dims.size() == node_rank + 1 && dims.back() == 3;
+  if (dims.size() != node_rank && !vector) h5::fail(file + ":" + name + " is not a node field", fix);
+  xdmf::StoredArray stored{file, "", {dims.begin(), dims.end()}, xdmf::NumberType::Float,
+                           static_cast<int>(H5Tget_size(type))};
+  if (H5Tget_class(type) == H5T_INTEGER) stored.type = H5Tget_size(type) == 1 ? xdmf::NumberType::UChar : xdmf::NumberType::Int;
+  char path[512];
+  if (H5Iget_name(set, path, sizeof path) < 0) h5::fail("cannot name dataset " + name, fix);
+  stored.dataset = path;
+  return {name, vector ? 3 : 1, stored};
 }
 
 }  // namespace plexus::io::detail

@@ -6,6 +6,7 @@
 #include <plexus/io/field.hpp>
 
 #include <cstdint>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -24,5 +25,19 @@ xdmf::NodeAttribute write_node_field(hid_t loc, const std::string& name, const N
                                      const std::string& file);
 
 void write_time_attributes(hid_t file, std::int64_t step, double time);
+
+// A snapshot file found in a run directory when a series resumes after a restart.
+struct StoredSnapshot {
+  std::int64_t step;
+  std::string file;  // name relative to the run directory
+};
+// The files "<prefix>_<step>.h5" in run_dir with step <= last_step, by increasing step.
+std::vector<StoredSnapshot> stored_snapshots(const std::filesystem::path& run_dir, const std::string& prefix,
+                                             std::int64_t last_step);
+
+// How the index refers to dataset `name` of `loc` (a node field over `node_rank` node indices,
+// plus one for vectors), read from the file itself.
+xdmf::NodeAttribute stored_node_field(hid_t loc, const std::string& name, std::size_t node_rank,
+                                      const std::string& file);
 
 }  // namespace plexus::io::detail

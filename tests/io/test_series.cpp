@@ -142,6 +142,44 @@ TEST(Xdmf, IndexIsCompleteAfterEverySnapshotEvenWhenTheProcessIsKilled) {
   EXPECT_EQ(test::read_array(dir / "fluid_00000010.h5", "/pressure").values[0], 1.0 + 10);
 }
 
+TEST(Resume, IndexRebuiltFromTheFilesEqualsTheIndexAsWritten) {
+  const fs::path dir = scratch_directory();
+  write_example_run(dir);
+  const std::string fluid_index = read_text(dir / "fluid.xdmf");
+  const std::string cells_index = read_text(dir / "cells.xdmf");
+  std::ofstream(dir / "fluid_00000020.h5.tmp") << "left by a crash";
+
+  // Restart from a checkpoint at step 10: both snapshots stay, the index is the same text.
+  FluidSeriesWriter::resume(dir, example_grid(), Precision::float64, 10);
+  CellSeriesWriter::resume(dir, Precision::float64, 10);
+  EXPECT_EQ(read_text(dir / "fluid.xdmf"), fluid_index);
+  EXPECT_EQ(read_text(dir / "cells.xdmf"), cells_index);
+
+  // Restart from step 5: step 10 drops out of the index, and writing it again restores the series.
+  FluidSeriesWriter fluid = FluidSeriesWriter::resume(dir, example_grid(), Precision::float64, 5);
+  CellSeriesWriter cells = CellSeriesWriter::resume(dir, Precision::float64, 5);
+  const test::Command after_restart = test::check_output("consistent", dir);
+  EXPECT_NE(after_restart.output.find("cells 1\nfluid 1\n"), std::string::npos) << after_restart.output;
+  write_fluid_snapshot(fluid, 1);
+  write_cell_snapshot(cells, 1);
+  EXPECT_EQ(read_text(dir / "fluid.xdmf"), fluid_index);
+  EXPECT_EQ(read_text(dir / "cells.xdmf"), cells_index);
+}
+
+TEST(Resume, RunDirectoryOfAnotherGridIsRefused) {
+  const fs::path dir = scratch_directory();
+  write_example_run(dir);
+  UniformGrid finer = example_grid();
+  finer.dx /= 2;
+  try {
+    FluidSeriesWriter::resume(dir, finer, Precision::float64, 10);
+    ADD_FAILURE() << "resumed a series of another grid";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("fluid_00000000.h5 in " + dir.string() + " holds another grid"),
+              std::string::npos) << e.what();
+  }
+}
+
 TEST(FluidSeries, OnlyTheFieldsPassedAreWritten) {
   const fs::path dir = scratch_directory();
   FluidSeriesWriter writer(dir, example_grid());

@@ -29,6 +29,10 @@ class CellSeriesWriter {
   // Prepares run_dir and writes an empty cells.xdmf; throws plexus::Error if not writable.
   explicit CellSeriesWriter(std::filesystem::path run_dir, Precision precision = Precision::float64);
 
+  // Continues the series of a run restarted from a checkpoint taken at `restart_step`: the index
+  // is rebuilt from the cells_<step>.h5 files in run_dir with step <= restart_step.
+  static CellSeriesWriter resume(std::filesystem::path run_dir, Precision precision, std::int64_t restart_step);
+
   // Writes `cells` to cells_<step>.h5 through a temporary file and rename, then rewrites
   // cells.xdmf atomically. Steps and times must increase; ids must be unique. Returns the path.
   std::filesystem::path write(std::int64_t step, double time, std::span<const CellSurface> cells);
@@ -38,8 +42,10 @@ class CellSeriesWriter {
  private:
   struct Snapshot {
     double time;
-    std::string grid_xml;
+    std::string grid_xml;  // the spatial collection of this snapshot in the index
   };
+  struct NoIndexYet {};
+  CellSeriesWriter(NoIndexYet, std::filesystem::path run_dir, Precision precision);
   void write_index() const;
 
   std::filesystem::path run_dir_;

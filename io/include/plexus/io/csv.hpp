@@ -18,7 +18,8 @@ struct CsvColumn {
 
 // The per-cell series of the output contract: time [s], centroid [m], volume [m^3], area [m^2],
 // cross-section area [m^2] (the section parallel to the flow through the centroid, the seed's
-// validation metric) and the Taylor deformation index D = (L - B) / (L + B) [1].
+// validation metric) and the Taylor deformation D = (L - B) / (L + B) of the longest and shortest
+// axes in the shear plane [1].
 std::vector<CsvColumn> cell_metrics_columns();
 
 // "<run_dir>/cell_<id>.csv"

@@ -32,6 +32,13 @@ class FluidSeriesWriter {
   // not writable or the grid is empty.
   FluidSeriesWriter(std::filesystem::path run_dir, UniformGrid grid, Precision precision = Precision::float64);
 
+  // Continues the series of a run restarted from a checkpoint taken at `restart_step`: the index
+  // is rebuilt from the fluid_<step>.h5 files in run_dir with step <= restart_step (later ones
+  // belong to the abandoned continuation; they drop out of the index and are replaced when the
+  // run reaches their steps again). Throws plexus::Error if a snapshot has another grid.
+  static FluidSeriesWriter resume(std::filesystem::path run_dir, UniformGrid grid, Precision precision,
+                                  std::int64_t restart_step);
+
   // Writes exactly `fields` (node-major, x fastest: node (i, j, k) is n = i + nx * (j + ny * k))
   // to fluid_<step>.h5 through a temporary file and rename, then rewrites fluid.xdmf atomically.
   // Steps and times must increase. Returns the path of the snapshot.
@@ -45,6 +52,8 @@ class FluidSeriesWriter {
     double time;
     std::string grid_xml;  // the <Grid> element of this snapshot in the index
   };
+  struct NoIndexYet {};
+  FluidSeriesWriter(NoIndexYet, std::filesystem::path run_dir, UniformGrid grid, Precision precision);
   void write_index() const;
 
   std::filesystem::path run_dir_;
