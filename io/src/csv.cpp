@@ -2,8 +2,12 @@
 
 #include <plexus/common/error.hpp>
 
+#include <plexus/io/files.hpp>
+
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
+#include <fstream>
 
 namespace plexus::io {
 
@@ -16,23 +20,61 @@ std::filesystem::path cell_metrics_path(const std::filesystem::path& run_dir, st
   return run_dir / ("cell_" + std::to_string(cell_id) + ".csv");
 }
 
+namespace {
+
+// "name [unit],name [unit],..."
+std::string header_line(const std::vector<CsvColumn>& columns) {
+  std::string text;
+  for (const CsvColumn& c : columns) {
+    if (!text.empty()) text += ',';
+    text += c.name + " [" + c.unit + "]";
+  }
+  return text;
+}
+
+}  // namespace
+
 CsvWriter::CsvWriter(const std::filesystem::path& path, std::vector<CsvColumn> columns)
-    : path_(path), columns_(std::move(columns)), file_(std::fopen(path.c_str(), "w"), &std::fclose) {
+    : CsvWriter(path, std::move(columns), "w") {
+  std::fputs((header_line(columns_) + "\n").c_str(), file_.get());
+  flush();
+}
+
+CsvWriter::CsvWriter(const std::filesystem::path& path, std::vector<CsvColumn> columns, const char* mode)
+    : path_(path), columns_(std::move(columns)), file_(std::fopen(path.c_str(), mode), &std::fclose) {
   if (!file_) {
-    throw Error("cannot create " + path_.string() + ": " + std::strerror(errno),
+    throw Error("cannot open " + path_.string() + " for writing: " + std::strerror(errno),
                 "check that the output directory exists and is writable");
   }
   if (columns_.empty()) throw Error("CSV " + path_.string() + " has no columns", "name at least one column");
-  std::string header;
   for (const CsvColumn& c : columns_) {
     if (c.name.find_first_of(",\n\"") != std::string::npos || c.unit.find_first_of(",\n\"") != std::string::npos) {
       throw Error("CSV column '" + c.name + " [" + c.unit + "]' contains a comma, quote or newline",
                   "use plain words for column names and units");
     }
-    header += (header.empty() ? "" : ",") + c.name + " [" + c.unit + "]";
   }
-  std::fputs((header + "\n").c_str(), file_.get());
-  flush();
+}
+
+CsvWriter CsvWriter::resume(const std::filesystem::path& path, std::vector<CsvColumn> columns, double restart_time) {
+  std::ifstream in(path);
+  if (!in) {
+    throw Error("cannot resume " + path.string() + ": the file does not exist",
+                "resume into the run directory the checkpoint was written in");
+  }
+  std::string line;
+  std::getline(in, line);
+  std::string kept = line + "\n";
+  for (std::string row; std::getline(in, row);) {
+    if (!row.empty() && std::strtod(row.c_str(), nullptr) <= restart_time) kept += row + "\n";
+  }
+  in.close();
+  const std::string expected = header_line(columns);
+  if (line != expected) {
+    throw Error("cannot resume " + path.string() + ": its header '" + line + "' differs from '" + expected + "'",
+                "resume with the output configuration of the run that wrote the file");
+  }
+  write_file_atomically(path, kept);
+  return CsvWriter(path, std::move(columns), "a");
 }
 
 void CsvWriter::append(std::span<const double> row) {

@@ -71,5 +71,28 @@ TEST(Csv, WrongRowLengthAndFullDiskAreRefused) {
   }
 }
 
+TEST(Csv, ResumeDropsRowsAfterTheRestartTimeAndAppends) {
+  const fs::path path = test::scratch_directory() / "series.csv";
+  {
+    CsvWriter writer(path, {{"time", "s"}, {"volume", "m^3"}});
+    for (double t : {0.0, 1e-3, 2e-3, 3e-3}) writer.append(std::vector<double>{t, 94e-18 + t * 1e-15});
+  }
+  CsvWriter writer = CsvWriter::resume(path, {{"time", "s"}, {"volume", "m^3"}}, 1e-3);
+  EXPECT_EQ(lines(path).size(), 3u);  // header, t = 0, t = 1 ms
+  writer.append(std::vector<double>{1.5e-3, 1.0});
+  const std::vector<std::string> text = lines(path);
+  ASSERT_EQ(text.size(), 4u);
+  EXPECT_EQ(text[0], "time [s],volume [m^3]");
+  EXPECT_EQ(parse_row(text[2]), (std::vector<double>{1e-3, 94e-18 + 1e-3 * 1e-15}));
+  EXPECT_EQ(parse_row(text[3]), (std::vector<double>{1.5e-3, 1.0}));
+
+  try {
+    CsvWriter::resume(path, {{"time", "s"}, {"area", "m^2"}}, 1e-3);
+    ADD_FAILURE() << "resumed with another header";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("differs from 'time [s],area [m^2]'"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace plexus::io

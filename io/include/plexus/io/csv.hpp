@@ -31,12 +31,19 @@ class CsvWriter {
   // file cannot be created or the header cannot be written (disk full).
   CsvWriter(const std::filesystem::path& path, std::vector<CsvColumn> columns);
 
+  // Continues the series of a run restarted at `restart_time`: keeps the header and the rows whose
+  // first column (time) is <= restart_time, drops the later ones (written after the checkpoint)
+  // through an atomic rewrite, and appends from there. Throws plexus::Error if the file is
+  // missing or its header differs from `columns`.
+  static CsvWriter resume(const std::filesystem::path& path, std::vector<CsvColumn> columns, double restart_time);
+
   // One value per column, written with 17 significant digits (exact round trip) and flushed.
   void append(std::span<const double> row);
 
   const std::vector<CsvColumn>& columns() const { return columns_; }
 
  private:
+  CsvWriter(const std::filesystem::path& path, std::vector<CsvColumn> columns, const char* mode);
   void flush();
 
   std::filesystem::path path_;
