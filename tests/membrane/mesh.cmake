@@ -1,1 +1,3 @@
 plexus_test(test_membrane_topology SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_topology.cpp LIBS plexus::membrane)
+plexus_test(test_membrane_generators SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_generators.cpp LIBS plexus::membrane)
+plexus_test(test_membrane_measures SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_measures.cpp LIBS plexus::membrane)
