@@ -15,16 +15,6 @@ namespace {
 // point r of the mesh (node 0), which keeps the sum exact for cells far from the origin.
 inline double tetra_volume(const Vec3& p0, const Vec3& p1, const Vec3& p2) { return p0.dot(p1.cross(p2)) / 6; }
 
-// Adds c * dA_t/dx to the forces of triangle t: dA/dx0 = 1/2 n x (x2 - x1) and cyclic.
-inline void add_area_gradient(const TriangleReference& t, const Positions& x, double c, Positions& forces) {
-  const Vec3 x0 = x.col(t.v[0]), x1 = x.col(t.v[1]), x2 = x.col(t.v[2]);
-  const Vec3 normal = (x1 - x0).cross(x2 - x0);
-  const Vec3 half_n = (0.5 * c / normal.norm()) * normal;
-  forces.col(t.v[0]) += half_n.cross(x2 - x1);
-  forces.col(t.v[1]) += half_n.cross(x0 - x2);
-  forces.col(t.v[2]) += half_n.cross(x1 - x0);
-}
-
 inline double triangle_area(const TriangleReference& t, const Positions& x) {
   const Vec3 x0 = x.col(t.v[0]);
   return 0.5 * (x.col(t.v[1]) - x0).cross(x.col(t.v[2]) - x0).norm();
@@ -113,30 +103,52 @@ double local_area_energy(const Membrane& membrane, const Positions& x) {
   return 0.5 * membrane.moduli.local_area * energy;
 }
 
-// dE_Al/dA_t = kAl (A_t - A0_t)/A0_t.
-double add_local_area_forces(const Membrane& membrane, const Positions& x, Positions& forces) {
-  const double k = membrane.moduli.local_area;
-  double energy = 0;
+// Both area penalties in one pass over the triangles, dE/dA_t = kAl (A_t - A0_t)/A0_t + kAt (A - A0)/A0
+// (the total A from a first pass), with dA_t/dx0 = 1/2 n x (x2 - x1) and cyclic, n the unit normal.
+namespace {
+struct AreaEnergies {
+  double local, global;
+};
+AreaEnergies add_area_penalties(const Membrane& membrane, const Positions& x, Positions& forces, bool local,
+                                bool global) {
+  const double kl = local ? membrane.moduli.local_area : 0;
+  const double a0 = membrane.reference.area;
+  const double da_total = global ? surface_area(membrane, x) - a0 : 0;
+  const double c_global = global ? -membrane.moduli.global_area * da_total / a0 : 0;
+  double local_sum = 0;
   for (const TriangleReference& t : membrane.reference.triangles) {
-    const double da = triangle_area(t, x) - t.area;
-    energy += da * da / t.area;
-    add_area_gradient(t, x, -k * da / t.area, forces);
+    const Vec3 x0 = x.col(t.v[0]), x1 = x.col(t.v[1]), x2 = x.col(t.v[2]);
+    const Vec3 normal = (x1 - x0).cross(x2 - x0);
+    const double twice_area = normal.norm();
+    const double da = 0.5 * twice_area - t.area;
+    local_sum += da * da / t.area;
+    const Vec3 half_n = (0.5 * (c_global - kl * da / t.area) / twice_area) * normal;
+    forces.col(t.v[0]) += half_n.cross(x2 - x1);
+    forces.col(t.v[1]) += half_n.cross(x0 - x2);
+    forces.col(t.v[2]) += half_n.cross(x1 - x0);
   }
-  return 0.5 * k * energy;
+  return {0.5 * kl * local_sum, global ? 0.5 * membrane.moduli.global_area * da_total * da_total / a0 : 0};
+}
+}  // namespace
+
+double add_local_area_forces(const Membrane& membrane, const Positions& x, Positions& forces) {
+  return add_area_penalties(membrane, x, forces, true, false).local;
+}
+
+double add_global_area_forces(const Membrane& membrane, const Positions& x, Positions& forces) {
+  return add_area_penalties(membrane, x, forces, false, true).global;
+}
+
+void add_area_forces(const Membrane& membrane, const Positions& x, Positions& forces, MembraneEnergy& energy) {
+  const AreaEnergies e = add_area_penalties(membrane, x, forces, membrane.moduli.local_area > 0,
+                                            membrane.moduli.global_area > 0);
+  energy.local_area = e.local;
+  energy.global_area = e.global;
 }
 
 double global_area_energy(const Membrane& membrane, const Positions& x) {
   const double a0 = membrane.reference.area;
   const double da = surface_area(membrane, x) - a0;
-  return 0.5 * membrane.moduli.global_area * da * da / a0;
-}
-
-// dE_At/dA = kAt (A - A0)/A0, the same factor for every triangle.
-double add_global_area_forces(const Membrane& membrane, const Positions& x, Positions& forces) {
-  const double a0 = membrane.reference.area;
-  const double da = surface_area(membrane, x) - a0;
-  const double c = -membrane.moduli.global_area * da / a0;
-  for (const TriangleReference& t : membrane.reference.triangles) add_area_gradient(t, x, c, forces);
   return 0.5 * membrane.moduli.global_area * da * da / a0;
 }
 

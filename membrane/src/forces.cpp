@@ -129,8 +129,7 @@ MembraneEnergy membrane_forces(const Membrane& membrane, const Positions& x, Pos
   MembraneEnergy e;
   e.shear = add_shear_forces(membrane, x, forces);
   if (m.volume > 0) e.volume = add_volume_forces(membrane, x, forces);
-  if (m.local_area > 0) e.local_area = add_local_area_forces(membrane, x, forces);
-  if (m.global_area > 0) e.global_area = add_global_area_forces(membrane, x, forces);
+  if (m.local_area > 0 || m.global_area > 0) add_area_forces(membrane, x, forces, e);
   if (m.bending > 0) e.bending = add_bending_forces(membrane, x, forces);
   return e;
 }

@@ -85,6 +85,8 @@ double add_volume_forces(const Membrane& membrane, const Positions& x, Positions
 double add_local_area_forces(const Membrane& membrane, const Positions& x, Positions& forces);
 double add_global_area_forces(const Membrane& membrane, const Positions& x, Positions& forces);
 double add_bending_forces(const Membrane& membrane, const Positions& x, Positions& forces);
+// Both area penalties in one pass (what membrane_forces uses); sets energy.local_area and .global_area.
+void add_area_forces(const Membrane& membrane, const Positions& x, Positions& forces, MembraneEnergy& energy);
 
 // All terms (eq. 12). membrane_forces overwrites `forces` (resized to 3 x N only if its shape
 // differs, so a caller reusing the array allocates nothing). Terms whose modulus is 0 are skipped.

@@ -1,0 +1,40 @@
+// The full optical-tweezers curve of Mills et al. 2004 on a 2562-node Evans-Fung cell (LABEL long).
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "plexus/membrane/generators.hpp"
+#include "plexus/membrane/topology.hpp"
+#include "plexus/membrane/tweezers.hpp"
+
+namespace plexus::membrane {
+namespace {
+
+TEST(OpticalTweezers, MillsCurveWithTheHumanParameterSet) {
+  const Mesh mesh = evans_fung_rbc(4);
+  const Membrane membrane = make_membrane(mesh, build_topology(mesh), human_rbc_moduli());
+  std::vector<double> forces;
+  for (const TweezersMeasurement& m : mills_2004()) forces.push_back(m.force);
+  Positions shape = mesh.vertices;
+  const std::vector<TweezersPoint> curve = stretch_cell(membrane, shape, forces);
+
+  std::printf("| F (pN) | D_A (um) | Mills D_A mean | error | D_T (um) | Mills D_T mean | error | iterations |\n");
+  for (std::size_t i = 0; i < curve.size(); ++i) {
+    const TweezersMeasurement& m = mills_2004()[i];
+    const TweezersPoint& p = curve[i];
+    ASSERT_TRUE(p.relaxation.converged) << "F = " << m.force << " N, residual " << p.relaxation.residual;
+    std::printf("| %.3f | %.3f | %.3f | %+.1f %% | %.3f | %.3f | %+.1f %% | %d |\n", m.force * 1e12,
+                p.axial_diameter * 1e6, m.axial_mean * 1e6, 100 * (p.axial_diameter / m.axial_mean - 1),
+                p.transverse_diameter * 1e6, m.transverse_mean * 1e6,
+                100 * (p.transverse_diameter / m.transverse_mean - 1), p.relaxation.iterations);
+    EXPECT_GT(p.axial_diameter, m.axial_lo) << "F = " << m.force;
+    EXPECT_LT(p.axial_diameter, m.axial_hi) << "F = " << m.force;
+    EXPECT_GT(p.transverse_diameter, m.transverse_lo) << "F = " << m.force;
+    EXPECT_LT(p.transverse_diameter, m.transverse_hi) << "F = " << m.force;
+  }
+}
+
+}  // namespace
+}  // namespace plexus::membrane
