@@ -2,7 +2,7 @@
 // the forces of Mills et al. 2004 (the full curve on 2562 nodes is test_tweezers_long.cpp).
 //
 // Tolerances: the experimental lo-hi range of each diameter, as in the full test. On this mesh
-// the diameters lie within 1.3 % of the 2562-node values and 1.5 % of the 10242-node values
+// the diameters lie within 1.5 % of the 2562-node values and 1.9 % of the 10242-node values
 // (docs/membrane.md), smaller than the distance of every simulated diameter from the edges of
 // the range except the transverse one at 108.9 pN, which is 2.1 % inside on this mesh and 0.9 %
 // on the fine one; that force is therefore left to the long test.
