@@ -55,6 +55,6 @@ int main() {
     const double total = median_microseconds([&] { sink += membrane_forces(membrane, x, forces).total(); }, repetitions);
     std::printf("| %d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f |\n", mesh.vertex_count(), shear, volume, local, global,
                 bending, total);
-    if (sink == 0.123) std::printf(" ");
+    std::fprintf(stderr, "%d nodes: energy checksum %g J (keeps the evaluations live)\n", mesh.vertex_count(), sink);
   }
 }
