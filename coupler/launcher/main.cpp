@@ -94,12 +94,11 @@ int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string 
   children.push_back(launcher::spawn("coupler", coupler_args, out / "coupler.log"));
   if (cs.has_fluid)
     children.push_back(launcher::spawn(
-        "fluid", {find_program("plexus-fluid").string(), "--connect", connect, "--out", out.string()},
+        "fluid", {find_program("plexus-fluid").string(), "--connect", connect},
         out / "fluid.log"));
   if (cs.has_cells)
     children.push_back(launcher::spawn("membrane/0",
-                                       {find_program("plexus-membrane").string(), "--connect", connect, "--out",
-                                        out.string()},
+                                       {find_program("plexus-membrane").string(), "--connect", connect},
                                        out / "membrane.log"));
   const auto failed = launcher::supervise(children, grace);
   if (failed.empty()) {

@@ -41,6 +41,11 @@ FluidScene read_fluid_scene(ConfigNode& root, const std::filesystem::path& scene
   s.params.lattice = fluid.choice_or("lattice", {"D3Q27", "D3Q19"}, "D3Q27") == "D3Q19" ? LatticeKind::D3Q19
                                                                                        : LatticeKind::D3Q27;
   s.params.collision = fluid.choice_or("collision", {"BGK", "TRT"}, "TRT") == "BGK" ? Collision::BGK : Collision::TRT;
+  const std::string kernel = fluid.choice_or("ibm_kernel", {"cosine4", "peskin4", "roma3", "linear2"}, "cosine4");
+  s.kernel = kernel == "cosine4"   ? DeltaKernel::Cosine4
+             : kernel == "peskin4" ? DeltaKernel::Peskin4
+             : kernel == "roma3"   ? DeltaKernel::Roma3
+                                   : DeltaKernel::Linear2;
   s.density = fluid.quantity("density", dim::density);
   fluid.require_range("density", s.density, 1.0, 1e5, "give the plasma density, e.g. \"1025 kg/m^3\"");
   s.viscosity = fluid.quantity("viscosity", dim::dynamic_viscosity);
@@ -97,7 +102,8 @@ FluidScene read_fluid_scene(ConfigNode& root, const std::filesystem::path& scene
         auto c = p.quantity_array("center", dim::length, 2);
         const double r = p.quantity("radius", dim::length);
         if (!(r > 0)) p.fail("radius", "must be positive", "give the pillar radius, e.g. \"3 um\"");
-        s.pillars.push_back({s.units.length(c[0]), s.units.length(c[1]), s.units.length(r)});
+        // Physical coordinates start at the wall: node i sits at (i + 1/2) dx (Geometry::origin).
+        s.pillars.push_back({s.units.length(c[0]) - 0.5, s.units.length(c[1]) - 0.5, s.units.length(r)});
         p.finish();
       }
     }
@@ -203,6 +209,7 @@ Geometry build_geometry(const FluidScene& s) {
   // unless the scene says otherwise).
   g.faces = s.faces;
   g.dx = s.units.dx();
+  if (s.shape != Shape::Mask) g.origin = {0.5 * g.dx, 0.5 * g.dx, 0.5 * g.dx};
   check_faces(g);
   set_inlet_profile(g);
   if (s.faces[0].kind == BoundaryKind::VelocityInlet && !inlet_reaches_outlet(g))

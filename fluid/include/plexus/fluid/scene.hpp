@@ -11,7 +11,8 @@
 //                 the max face moves at +wall_velocity along x, the min face at -wall_velocity)
 //   [fluid]       lattice = "D3Q27"|"D3Q19"; collision = "BGK"|"TRT"; density = "1025 kg/m^3";
 //                 viscosity = "1.2 mPa*s"; tau = 1.0 (sets dt = (tau - 1/2)/3 dx^2 / nu);
-//                 body_force = ["1 kN/m^3", "0 N/m^3", "0 N/m^3"]; mach_limit = 0.1
+//                 body_force = ["1 kN/m^3", "0 N/m^3", "0 N/m^3"]; mach_limit = 0.1;
+//                 ibm_kernel = "cosine4" (seed eq. 14) | "peskin4" | "roma3" | "linear2"
 #pragma once
 #include <array>
 #include <filesystem>
@@ -21,6 +22,7 @@
 #include "plexus/common/config.hpp"
 #include "plexus/common/units.hpp"
 #include "plexus/fluid/geometry.hpp"
+#include "plexus/fluid/ibm.hpp"
 #include "plexus/fluid/solver.hpp"
 
 namespace plexus::fluid {
@@ -42,6 +44,7 @@ struct MaskSpec {
 struct FluidScene {
   LatticeUnits units{1, 1, 1};
   FluidParams params;
+  DeltaKernel kernel = DeltaKernel::Cosine4;
   Shape shape = Shape::Box;
   int nx = 0, ny = 0, nz = 0;  // box and pillars; for masks from the image
   std::vector<PillarSpec> pillars;

@@ -1,0 +1,75 @@
+// The participant side of the protocol, shared by plexus-fluid and plexus-membrane (and a
+// template for any other solver): connect, HELLO, wait for WELCOME, then receive the coupler's
+// requests one by one. Faults become exceptions that the program turns into a non-zero exit
+// naming the cause: the coupler lost, an ABORT from the coupler, or no WELCOME in time.
+#pragma once
+#include <chrono>
+#include <functional>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "plexus/common/error.hpp"
+#include "plexus/protocol/messages.hpp"
+#include "plexus/transport/zmq_endpoint.hpp"
+
+namespace plexus::participant {
+
+struct Options {
+  std::chrono::milliseconds connect_timeout{30000};  // HELLO sent -> WELCOME received
+  std::chrono::milliseconds heartbeat{1000};         // ZeroMQ heartbeat interval; a peer silent
+                                                     // for 3 intervals is lost
+  std::optional<transport::CurveClient> curve;
+  std::vector<std::string> capabilities{"checkpoint", "output"};
+};
+
+// The run ended by an ABORT from the coupler (origin and reason in the message).
+class Aborted : public Error {
+ public:
+  using Error::Error;
+};
+
+class Participant {
+ public:
+  // Connects to the coupler, says HELLO and waits for WELCOME. Attachments of the WELCOME
+  // (geometry images, meshes) are written under scene_dir() with their relative names.
+  Participant(const std::string& endpoint, const std::string& role, Options options = {});
+  ~Participant();
+
+  const std::string& role() const { return role_; }
+  const std::string& config() const { return welcome_.config; }  // the participant's TOML
+  const std::filesystem::path& scene_dir() const { return scene_dir_; }
+  // The checkpoint directory to restore from, when the coupler restarts a run.
+  const std::optional<std::string>& restart_directory() const { return restart_; }
+
+  // CONFIG: the config was accepted (derived parameters for the coupler).
+  void accept(const protocol::ConfigAccepted& config);
+  // The next request of the coupler. ERROR replies to refused messages are sent here;
+  // throws Aborted on ABORT, plexus::Error when the coupler is lost.
+  protocol::Message next();
+  void send(const protocol::Message& message);
+  // Before overwriting arrays sent borrowed: waits until the transport has released them.
+  void wait_released();
+  // Answers the coupler's BYE (the orderly end).
+  void finish();
+  // Tells the coupler that this participant stops the run (an instability, a bad config).
+  void abort(const std::string& reason);
+
+ private:
+  std::string role_;
+  Options options_;
+  zmq::context_t context_;
+  std::unique_ptr<transport::ZmqDealer> endpoint_;
+  protocol::Welcome welcome_;
+  std::optional<std::string> restart_;
+  std::filesystem::path scene_dir_;
+  std::chrono::steady_clock::time_point started_;
+  double waiting_seconds_ = 0;  // inside next(), waiting for the coupler
+};
+
+// main() of a participant: runs body, prints the error and returns 1 on any exception.
+int run_main(const std::string& role, const std::function<void()>& body);
+
+}  // namespace plexus::participant

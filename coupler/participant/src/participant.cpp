@@ -1,0 +1,139 @@
+#include "plexus/participant/participant.hpp"
+
+#include <unistd.h>
+
+#include <fstream>
+#include <iostream>
+
+namespace plexus::participant {
+namespace {
+
+transport::DealerOptions dealer_options(const Options& o) {
+  transport::DealerOptions d;
+  d.liveness.heartbeat_interval = o.heartbeat;
+  d.liveness.heartbeat_timeout = 3 * o.heartbeat;
+  d.liveness.heartbeat_ttl = 3 * o.heartbeat;
+  d.curve = o.curve;
+  return d;
+}
+
+}  // namespace
+
+Participant::Participant(const std::string& endpoint, const std::string& role, Options options)
+    : role_(role), options_(std::move(options)) {
+  endpoint_ = std::make_unique<transport::ZmqDealer>(context_, endpoint, role, dealer_options(options_));
+  endpoint_->send(transport::coupler_role,
+                  protocol::make_hello({role, "plexus " PLEXUS_VERSION, options_.capabilities}));
+  const auto deadline = std::chrono::steady_clock::now() + options_.connect_timeout;
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0)
+      throw Error(role + ": no WELCOME from the coupler at " + endpoint + " within " +
+                      std::to_string(options_.connect_timeout.count() / 1000.0) + " s",
+                  "start plexus-coupler first, or check the endpoint (and the CURVE keys, if any)");
+    auto event = endpoint_->poll(std::min(left, std::chrono::milliseconds(200)));
+    if (!event) continue;
+    if (auto* lost = std::get_if<transport::PeerLost>(&*event))
+      throw Error(role + ": " + lost->describe(), "check that plexus-coupler is running and reachable");
+    if (auto* rejected = std::get_if<transport::Rejected>(&*event))
+      throw Error(role + ": the coupler's first message was refused: " + std::string(rejected->error.what()),
+                  "the coupler and this participant speak different protocols; use matching plexus versions");
+    const auto& msg = std::get<transport::Received>(*event).message;
+    if (msg.type() == protocol::MessageType::error) {
+      const auto e = protocol::read_error(msg);
+      throw Error(role + ": the coupler refused the HELLO: " + e.reason, "use matching plexus versions");
+    }
+    if (msg.type() == protocol::MessageType::abort) {
+      const auto a = protocol::read_abort(msg);
+      throw Aborted(role + ": run aborted by " + a.origin + ": " + a.reason, "see the log of " + a.origin);
+    }
+    protocol::expect(msg, protocol::MessageType::welcome);
+    welcome_ = protocol::read_welcome(msg);
+    if (auto r = msg.map.text("restart")) restart_ = *r;
+    started_ = std::chrono::steady_clock::now();
+    scene_dir_ = std::filesystem::temp_directory_path() /
+                 ("plexus-" + std::to_string(::getpid()) + "-" + std::to_string(welcome_.session));
+    for (const auto& f : msg.fields) {
+      if (f.descriptor().dtype != protocol::DType::u8) continue;
+      const auto path = scene_dir_ / f.name();
+      std::filesystem::create_directories(path.parent_path());
+      std::ofstream out(path, std::ios::binary);
+      out.write(reinterpret_cast<const char*>(f.bytes().data()), static_cast<std::streamsize>(f.bytes().size()));
+      if (!out) throw Error(role + ": cannot write the attachment " + path.string(), "check the space in /tmp");
+    }
+    return;
+  }
+}
+
+Participant::~Participant() {
+  std::error_code ignored;
+  if (!scene_dir_.empty()) std::filesystem::remove_all(scene_dir_, ignored);
+}
+
+void Participant::finish() {
+  send(protocol::make_bye("done"));
+  endpoint_->wait_released(std::chrono::milliseconds(1000));
+}
+
+void Participant::accept(const protocol::ConfigAccepted& config) { send(protocol::make_config(config)); }
+
+void Participant::send(const protocol::Message& message) {
+  if (message.type() != protocol::MessageType::step_done) return endpoint_->send(transport::coupler_role, message);
+  // STEP_DONE reports the time this process has computed so far (not waited for the coupler),
+  // for the coupler's progress lines (a key readers may ignore, docs/protocol.md section 3.3).
+  protocol::Message done = message;
+  const double alive = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+  done.map.set_real("compute_s", alive - waiting_seconds_);
+  endpoint_->send(transport::coupler_role, done);
+}
+
+void Participant::wait_released() {
+  if (!endpoint_->wait_released(std::chrono::milliseconds(10000)))
+    throw Error(role_ + ": the transport did not release the arrays sent 10 s ago",
+                "the coupler stopped reading; see its log");
+}
+
+void Participant::abort(const std::string& reason) {
+  send(protocol::make_abort({role_, reason}));
+  endpoint_->wait_released(std::chrono::milliseconds(1000));
+}
+
+protocol::Message Participant::next() {
+  const auto waiting_since = std::chrono::steady_clock::now();
+  struct Account {
+    std::chrono::steady_clock::time_point since;
+    double& total;
+    ~Account() { total += std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count(); }
+  } account{waiting_since, waiting_seconds_};
+  for (;;) {
+    auto event = endpoint_->poll(std::chrono::milliseconds(500));
+    if (!event) continue;  // liveness is the heartbeat's job: a lost coupler arrives as PeerLost
+    if (auto* lost = std::get_if<transport::PeerLost>(&*event))
+      throw Error(role_ + ": " + lost->describe(), "see the coupler's log; the run stops");
+    if (auto* rejected = std::get_if<transport::Rejected>(&*event)) {
+      std::cerr << role_ << ": refused a message from " << rejected->from << ": " << rejected->error.what() << "\n";
+      send(protocol::make_error(rejected->error, role_, rejected->from));
+      continue;
+    }
+    auto& msg = std::get<transport::Received>(*event).message;
+    if (msg.type() == protocol::MessageType::abort) {
+      const auto a = protocol::read_abort(msg);
+      throw Aborted(role_ + ": run aborted by " + a.origin + ": " + a.reason, "see the log of " + a.origin);
+    }
+    return std::move(msg);
+  }
+}
+
+int run_main(const std::string& role, const std::function<void()>& body) {
+  try {
+    body();
+    return 0;
+  } catch (const Error& e) {
+    std::cerr << role << ": error: " << e.message() << "\n";
+  } catch (const std::exception& e) {
+    std::cerr << role << ": error: " << e.what() << "\n";
+  }
+  return 1;
+}
+
+}  // namespace plexus::participant

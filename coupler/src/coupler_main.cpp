@@ -1,0 +1,118 @@
+// plexus-coupler: owns the time loop, the protocol, checkpoints and the run directory.
+//   plexus-coupler --scene SCENE.toml --out DIR --endpoint tcp://*:5555 [--restart]
+// Participants connect to the endpoint (plexus-fluid --connect ..., plexus-membrane --connect ...).
+#include <CLI/CLI.hpp>
+
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "plexus/coupler/scene.hpp"
+#include "plexus/coupler/step_loop.hpp"
+#include "plexus/io/files.hpp"
+#include "plexus/io/run_index.hpp"
+#include "plexus/transport/curve.hpp"
+#include "plexus/transport/zmq_endpoint.hpp"
+
+namespace fs = std::filesystem;
+using namespace plexus;
+
+namespace {
+
+std::vector<char> read_bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"plexus-coupler: the coupler of plexus"};
+  std::string scene_path, out, endpoint;
+  bool restart = false;
+  app.add_option("--scene", scene_path, "scene file (TOML)")->required()->check(CLI::ExistingFile);
+  app.add_option("--out", out, "run directory")->required();
+  app.add_option("--endpoint", endpoint, "endpoint to bind (default: [coupling] endpoint of the scene)");
+  app.add_flag("--restart", restart, "resume from the last checkpoint in the run directory");
+  CLI11_PARSE(app, argc, argv);
+
+  std::unique_ptr<coupler::StepLoop> loop;
+  try {
+    const ConfigDocument doc = load_config_file(scene_path);
+    ConfigNode root(doc.root, "");
+    const fs::path scene_dir = fs::path(scene_path).parent_path();
+    const coupler::CouplerScene scene = coupler::read_coupler_scene(root, scene_dir);
+    io::prepare_output_directory(out);
+    if (endpoint.empty()) endpoint = scene.endpoint.empty() ? "ipc://" + (fs::absolute(out) / "coupler.sock").string() : scene.endpoint;
+
+    coupler::LoopSettings settings;
+    settings.duration = scene.duration;
+    settings.steps = scene.steps;
+    settings.output_interval = scene.output_interval;
+    settings.output_every = scene.output_every;
+    settings.checkpoint_interval = scene.checkpoint_interval;
+    settings.checkpoint_every = scene.checkpoint_every;
+    settings.run_directory = fs::absolute(out);
+    settings.connect_timeout = std::chrono::milliseconds(static_cast<long>(scene.connect_timeout * 1000));
+    settings.step_timeout = std::chrono::milliseconds(static_cast<long>(scene.step_timeout * 1000));
+    settings.restart = restart;
+    // Attachment bytes must outlive the handshake: they are sent borrowed.
+    std::vector<std::vector<char>> attachment_bytes;
+    if (scene.has_fluid) {
+      coupler::ParticipantPlan fluid{"fluid", coupler::participant_config(doc.root, "fluid"), {}};
+      if (auto image = doc.root["geometry"]["image"].value<std::string>()) {
+        attachment_bytes.push_back(read_bytes(scene_dir / *image));
+        const auto& b = attachment_bytes.back();
+        fluid.attachments.push_back(protocol::Field::borrow_bytes(
+            *image, std::as_bytes(std::span<const char>(b.data(), b.size()))));
+      }
+      settings.participants.push_back(std::move(fluid));
+    }
+    if (scene.has_cells)
+      settings.participants.push_back({"membrane/0", coupler::participant_config(doc.root, "membrane"), {}});
+
+    std::vector<std::string> series;
+    if (scene.has_fluid && !scene.fluid_fields.empty()) series.push_back("fluid.xdmf");
+    if (scene.has_cells && scene.cell_output) series.push_back("cells.xdmf");
+    if (!series.empty()) io::write_run_index(settings.run_directory, series);
+
+    transport::RouterOptions options;
+    options.liveness.heartbeat_interval = std::chrono::milliseconds(static_cast<long>(scene.heartbeat * 1000));
+    options.liveness.heartbeat_timeout = 3 * options.liveness.heartbeat_interval;
+    options.liveness.heartbeat_ttl = 3 * options.liveness.heartbeat_interval;
+    if (scene.curve) {
+      transport::CurveServer curve;
+      curve.keys.secret_key = transport::read_key_file(scene.server_key.string());
+      curve.keys.public_key = transport::read_key_file(scene.server_key.string() + ".pub");
+      for (const auto& k : scene.allowed_keys) curve.allowed_clients.push_back(transport::read_key_file(k.string()));
+      options.curve = curve;
+    }
+    zmq::context_t context;
+    transport::ZmqRouter router(context, endpoint, options);
+    settings.session = router.session();
+    std::cout << "coupler: listening on " << router.endpoint() << " (session " << router.session() << ")\n"
+              << std::flush;
+    loop = std::make_unique<coupler::StepLoop>(router, settings);
+    try {
+      loop->handshake();
+      const coupler::LoopSummary s = loop->run();
+      std::ostringstream summary;
+      summary << "steps " << s.first_step << " to " << s.last_step << ", dt " << s.dt << " s, t = " << s.time
+              << " s, wall " << s.wall_seconds << " s, coupler waiting " << s.wait_seconds << " s\n";
+      for (const auto& [role, c] : s.compute_seconds) summary << role << " computing " << c << " s\n";
+      io::write_file_atomically(settings.run_directory / "summary.txt", summary.str());
+      std::cout << "coupler: " << summary.str() << std::flush;
+      return 0;
+    } catch (const coupler::RunFault& f) {
+      std::cerr << "coupler: run aborted: " << f.message() << "\n";
+      loop->abort_all(f.origin(), f.what());
+      return 1;
+    }
+  } catch (const Error& e) {
+    std::cerr << "coupler: error: " << e.message() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "coupler: error: " << e.what() << "\n";
+    return 1;
+  }
+}

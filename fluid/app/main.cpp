@@ -1,0 +1,193 @@
+// plexus-fluid: the lattice Boltzmann participant (docs/protocol.md).
+//   plexus-fluid --connect ipc:///path/coupler.sock
+// Gets its part of the scene in WELCOME, then answers the coupler: POSITIONS_FORCES are spread
+// onto the grid (seed eq. 15), STEP collides and streams (eqs. 1-2) and sends the velocities
+// interpolated at the same positions (eq. 16), OUTPUT writes fields, CHECKPOINT the populations.
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+#include <map>
+
+#include "plexus/fluid/ibm.hpp"
+#include "plexus/fluid/scene.hpp"
+#include "plexus/io/checkpoint.hpp"
+#include "plexus/io/fluid_output.hpp"
+#include "plexus/participant/participant.hpp"
+
+namespace fs = std::filesystem;
+using namespace plexus;
+using protocol::MessageType;
+
+namespace {
+
+constexpr double cs2 = 1.0 / 3.0;
+
+// Lagrangian points of one membrane participant, in lattice units, kept from the spread to
+// the interpolation so both use the same positions (power-consistent exchange, DESIGN.md).
+struct Points {
+  std::vector<double> positions;
+  std::vector<double> velocities;
+};
+
+class FluidParticipant {
+ public:
+  FluidParticipant(participant::Participant& link) : link_(link) {
+    const ConfigDocument doc = load_config_string(link.config(), "WELCOME config");
+    ConfigNode root(doc.root, "");
+    scene_ = fluid::read_fluid_scene(root, link.scene_dir());
+    if (auto output = doc.root["output"].as_table()) {
+      if (auto fields = (*output)["fluid"].as_array())
+        for (const auto& f : *fields) fields_.push_back(f.value_or(std::string{}));
+    }
+    geometry_ = fluid::build_geometry(scene_);
+    solver_ = fluid::make_solver(geometry_, scene_.params);
+    if (link.restart_directory()) restore(*link.restart_directory());
+    const auto r = fluid::report(scene_, &geometry_);
+    std::cout << fluid::format_report(r) << std::flush;
+    link.accept({0, scene_.units.dt(), "fluid ready: " + std::to_string(r.fluid_cells) + " fluid cells, tau " +
+                                           std::to_string(r.tau) + ", Re " + std::to_string(r.reynolds) +
+                                           ", Ma " + std::to_string(r.mach)});
+  }
+
+  void serve() {
+    for (;;) {
+      const protocol::Message msg = link_.next();
+      switch (msg.type()) {
+        case MessageType::positions_forces: spread(msg); break;
+        case MessageType::step: step(msg); break;
+        case MessageType::output: output(msg); break;
+        case MessageType::checkpoint: checkpoint(msg); break;
+        case MessageType::bye: link_.finish(); return;
+        default:
+          link_.send(protocol::make_error(
+              protocol::DecodeError(protocol::DecodeFault::unexpected_type, std::string(protocol::name(msg.type())),
+                                    "POSITIONS_FORCES, STEP, OUTPUT, CHECKPOINT or BYE", std::string(protocol::name(msg.type()))),
+              "fluid", "coupler"));
+      }
+    }
+  }
+
+ private:
+  // POSITIONS_FORCES: X [m] -> lattice coordinates, F [N] -> lattice forces, spread (eq. 15).
+  void spread(const protocol::Message& msg) {
+    const auto nodes = protocol::read_node_data(msg);
+    Points& p = points_[nodes.origin];
+    const std::size_t n = nodes.positions.size();
+    p.positions.resize(n);
+    p.velocities.resize(n);
+    std::vector<double> forces(n);
+    const double dx = scene_.units.dx();
+    for (std::size_t i = 0; i < n; ++i) {
+      p.positions[i] = (nodes.positions[i] - geometry_.origin[i % 3]) / dx;
+      forces[i] = scene_.units.force(nodes.forces[i]);
+    }
+    if (fluid::spread_forces(scene_.kernel, p.positions, forces, *solver_) > 0)
+      fail("a membrane node of " + nodes.origin + " left the fluid (its whole IBM stencil is solid or outside)",
+           "place the cells further from walls and pillars, or refine domain.dx");
+  }
+
+  // STEP: collide and stream, then interpolate at the spread positions (eq. 16) and answer.
+  void step(const protocol::Message& msg) {
+    solver_->step();
+    const double to_si = scene_.units.dx() / scene_.units.dt();
+    for (auto& [origin, p] : points_) {
+      fluid::interpolate_velocities(scene_.kernel, p.positions, *solver_, p.velocities);
+      for (double& u : p.velocities) u *= to_si;
+      link_.send(protocol::make_velocities(msg.header.step, msg.header.time, msg.header.dt, p.velocities, origin));
+    }
+    solver_->force_field().clear();
+    if (solver_->steps_done() % 50 == 0)
+      if (auto bad = solver_->check_stability()) {
+        write_fields(fs::path(run_directory_.empty() ? "." : run_directory_) / "instability", msg.header.step + 1,
+                     msg.header.time + msg.header.dt);
+        fail(bad->message(), bad->fix);
+      }
+    link_.send(protocol::make_step_done(msg.header.step + 1, msg.header.time + msg.header.dt));
+  }
+
+  std::vector<std::string> write_fields(const fs::path& dir, std::uint64_t step, double time) {
+    io::UniformGrid grid{{std::size_t(geometry_.nx), std::size_t(geometry_.ny), std::size_t(geometry_.nz)},
+                         geometry_.dx, geometry_.origin};
+    auto& writer = writers_.try_emplace(dir.string(), dir, grid).first->second;
+    std::vector<io::NodeField> fields;
+    std::vector<double> velocity, pressure;
+    const auto want = [&](const char* f) { return std::find(fields_.begin(), fields_.end(), f) != fields_.end(); };
+    if (want("velocity")) {
+      velocity = solver_->velocity_field();
+      const double s = scene_.units.dx() / scene_.units.dt();
+      for (double& u : velocity) u *= s;
+      fields.push_back({"velocity", "m/s", 3, std::span<const double>(velocity)});
+    }
+    if (want("pressure")) {
+      // p - p0 = c_s^2 (rho - rho0) (seed eq. 7), relative to the reference pressure.
+      pressure = solver_->density_field();
+      const double s = scene_.units.scale(dim::pressure);
+      for (std::size_t i = 0; i < pressure.size(); ++i)
+        pressure[i] = geometry_.solid[i] ? 0.0 : cs2 * (pressure[i] - scene_.params.rho0) * s;
+      fields.push_back({"pressure", "Pa", 1, std::span<const double>(pressure)});
+    }
+    if (want("solid")) fields.push_back({"solid", "1", 1, std::span<const std::uint8_t>(geometry_.solid)});
+    return {writer.write(static_cast<std::int64_t>(step), time, fields).string()};
+  }
+
+  void output(const protocol::Message& msg) {
+    run_directory_ = protocol::read_directory(msg);
+    auto files = write_fields(run_directory_, msg.header.step, msg.header.time);
+    link_.send(protocol::make_output_done(msg.header.step, files));
+  }
+
+  void checkpoint(const protocol::Message& msg) {
+    const fs::path path = fs::path(protocol::read_directory(msg)) / "fluid.h5";
+    io::CheckpointWriter w(path);
+    const auto f = solver_->populations();
+    w.write("populations", f, {f.size()});
+    w.set_attribute("steps_done", static_cast<std::int64_t>(solver_->steps_done()));
+    w.commit();
+    link_.send(protocol::make_checkpoint_done(msg.header.step, {path.string()}));
+  }
+
+  void restore(const fs::path& dir) {
+    io::CheckpointReader r(dir / "fluid.h5");
+    const auto f = r.read_float64("populations", {solver_->populations().size()});
+    solver_->restore(f, r.int64_attribute("steps_done"));
+  }
+
+  // main() sends the ABORT naming this participant as the origin.
+  [[noreturn]] void fail(const std::string& cause, const std::string& fix) { throw Error(cause, fix); }
+
+  participant::Participant& link_;
+  fluid::FluidScene scene_;
+  fluid::Geometry geometry_;
+  std::unique_ptr<fluid::FluidSolver> solver_;
+  std::vector<std::string> fields_;
+  std::map<std::string, Points> points_;
+  std::map<std::string, io::FluidSeriesWriter> writers_;
+  std::string run_directory_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"plexus-fluid: lattice Boltzmann participant of plexus"};
+  std::string endpoint;
+  double heartbeat = 1, connect_timeout = 30;
+  app.add_option("--connect", endpoint, "the coupler's endpoint, e.g. tcp://head:5555")->required();
+  app.add_option("--heartbeat", heartbeat, "heartbeat interval in s (a peer silent for 3 is lost)")->capture_default_str();
+  app.add_option("--connect-timeout", connect_timeout, "s to wait for the coupler's WELCOME")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  return participant::run_main("fluid", [&] {
+    participant::Options options;
+    options.heartbeat = std::chrono::milliseconds(static_cast<long>(heartbeat * 1000));
+    options.connect_timeout = std::chrono::milliseconds(static_cast<long>(connect_timeout * 1000));
+    participant::Participant link(endpoint, "fluid", options);
+    try {
+      FluidParticipant fluid(link);
+      fluid.serve();
+    } catch (const participant::Aborted&) {
+      throw;
+    } catch (const Error& e) {
+      link.abort(e.message());  // a bad scene or a failed write: the coupler names us as the origin
+      throw;
+    }
+  });
+}

@@ -1,0 +1,209 @@
+// plexus-membrane: the membrane participant (docs/protocol.md).
+//   plexus-membrane --connect ipc:///path/coupler.sock [--role membrane/0]
+// STEP: computes the node forces F(X_n) of every cell (seed eq. 12) and sends X_n, F_n;
+// VELOCITIES: moves the nodes, X_{n+1} = X_n + u dt (eq. 17); OUTPUT: cell surfaces and the
+// per-cell metrics (the seed's cross-section area among them); CHECKPOINT: node positions.
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+
+#include "plexus/io/cell_output.hpp"
+#include "plexus/io/checkpoint.hpp"
+#include "plexus/io/csv.hpp"
+#include "plexus/membrane/dynamics.hpp"
+#include "plexus/membrane/measures.hpp"
+#include "plexus/membrane/scene.hpp"
+#include "plexus/membrane/topology.hpp"
+#include "plexus/participant/participant.hpp"
+
+namespace fs = std::filesystem;
+using namespace plexus;
+using namespace plexus::membrane;
+using protocol::MessageType;
+
+namespace {
+
+struct Cell {
+  Mesh mesh;  // current positions in mesh.vertices
+  Membrane membrane;
+  std::vector<std::int32_t> triangles;  // flat, for output
+};
+
+class MembraneParticipant {
+ public:
+  explicit MembraneParticipant(participant::Participant& link) : link_(link) {
+    const ConfigDocument doc = load_config_string(link.config(), "WELCOME config");
+    ConfigNode root(doc.root, "");
+    MembraneScene scene = read_membrane_scene(root, link.scene_dir());
+    if (auto output = doc.root["output"].as_table()) surfaces_ = (*output)["cells"].value_or(false);
+    std::size_t nodes = 0;
+    for (auto& spec : scene.cells) {
+      Cell c{spec.mesh, make_membrane(spec.mesh, build_topology(spec.mesh), scene.moduli), {}};
+      for (const auto& t : c.mesh.triangles) c.triangles.insert(c.triangles.end(), t.begin(), t.end());
+      nodes += static_cast<std::size_t>(c.mesh.vertex_count());
+      cells_.push_back(std::move(c));
+    }
+    positions_.resize(3 * nodes);
+    forces_.resize(3 * nodes);
+    if (link.restart_directory()) restore(*link.restart_directory());
+    std::cout << "membrane: " << cells_.size() << " cells, " << nodes << " nodes, parameters \""
+              << scene.parameter_set << "\"\n" << std::flush;
+    link.accept({static_cast<std::int64_t>(nodes), 0.0,
+                 link.role() + " ready: " + std::to_string(cells_.size()) + " cells, " + std::to_string(nodes) + " nodes"});
+  }
+
+  void serve() {
+    for (;;) {
+      const protocol::Message msg = link_.next();
+      switch (msg.type()) {
+        case MessageType::step: send_forces(msg); break;
+        case MessageType::velocities: move(msg); break;
+        case MessageType::output: output(msg); break;
+        case MessageType::checkpoint: checkpoint(msg); break;
+        case MessageType::bye: link_.finish(); return;
+        default:
+          link_.send(protocol::make_error(
+              protocol::DecodeError(protocol::DecodeFault::unexpected_type, std::string(protocol::name(msg.type())),
+                                    "STEP, VELOCITIES, OUTPUT, CHECKPOINT or BYE", std::string(protocol::name(msg.type()))),
+              link_.role(), "coupler"));
+      }
+    }
+  }
+
+ private:
+  // STEP n: F(X_n) of every cell, sent with X_n as one array of all nodes.
+  void send_forces(const protocol::Message& msg) {
+    // The arrays sent last step are borrowed by the transport until released.
+    link_.wait_released();
+    std::size_t offset = 0;
+    for (auto& c : cells_) {
+      const auto n = static_cast<Eigen::Index>(c.mesh.vertex_count());
+      Eigen::Map<Positions> x(positions_.data() + offset, 3, n);
+      Eigen::Map<Positions> f(forces_.data() + offset, 3, n);
+      x = c.mesh.vertices;
+      force_buffer_.setZero(3, n);
+      membrane_forces(c.membrane, c.mesh.vertices, force_buffer_);
+      f = force_buffer_;
+      offset += static_cast<std::size_t>(3 * n);
+    }
+    link_.send(protocol::make_positions_forces(msg.header.step, msg.header.time, msg.header.dt, positions_, forces_));
+  }
+
+  // VELOCITIES n: X_{n+1} = X_n + u dt (seed eq. 17).
+  void move(const protocol::Message& msg) {
+    const auto nodes = protocol::read_node_data(msg);
+    if (nodes.velocities.size() != positions_.size())
+      throw Error(link_.role() + ": VELOCITIES of step " + std::to_string(msg.header.step) + " carry " +
+                      std::to_string(nodes.velocities.size() / 3) + " nodes, expected " +
+                      std::to_string(positions_.size() / 3),
+                  "the fluid must answer with one velocity per node sent in POSITIONS_FORCES");
+    std::size_t offset = 0;
+    for (auto& c : cells_) {
+      const auto n = static_cast<Eigen::Index>(c.mesh.vertex_count());
+      advance_positions(c.mesh.vertices, Eigen::Map<const Positions>(nodes.velocities.data() + offset, 3, n),
+                        msg.header.dt);
+      offset += static_cast<std::size_t>(3 * n);
+    }
+    link_.send(protocol::make_step_done(msg.header.step + 1, msg.header.time + msg.header.dt));
+  }
+
+  // OUTPUT: the per-cell metrics (CSV, always) and the surfaces (HDF5 + XDMF, if [output] cells).
+  void output(const protocol::Message& msg) {
+    const fs::path dir = protocol::read_directory(msg);
+    std::vector<std::string> files;
+    if (csv_.empty())
+      for (std::size_t id = 0; id < cells_.size(); ++id)
+        csv_.emplace_back(io::cell_metrics_path(dir, static_cast<std::int64_t>(id)), io::cell_metrics_columns());
+    for (std::size_t id = 0; id < cells_.size(); ++id) {
+      const Mesh& m = cells_[id].mesh;
+      const Vec3 c = centroid(m);
+      // The seed's metric: the section through the centre of gravity parallel to the flow (x-z plane).
+      const double row[] = {msg.header.time, c.x(), c.y(), c.z(), volume(m), area(m),
+                            cross_section_area(m, c, Vec3::UnitY()), taylor_deformation(m, 1)};
+      csv_[id].append(row);
+      files.push_back(io::cell_metrics_path(dir, static_cast<std::int64_t>(id)).string());
+    }
+    if (surfaces_) {
+      if (!cell_writer_) cell_writer_.emplace(dir);
+      std::vector<io::CellSurface> surfaces;
+      std::vector<Positions> forces(cells_.size());
+      for (std::size_t id = 0; id < cells_.size(); ++id) {
+        Cell& c = cells_[id];
+        forces[id].setZero(3, c.mesh.vertex_count());
+        membrane_forces(c.membrane, c.mesh.vertices, forces[id]);
+        io::CellSurface s;
+        s.id = static_cast<std::int64_t>(id);
+        s.positions = {c.mesh.vertices.data(), static_cast<std::size_t>(c.mesh.vertices.size())};
+        s.triangles = c.triangles;
+        s.node_fields.push_back(
+            {"force", "N", 3, std::span<const double>(forces[id].data(), static_cast<std::size_t>(forces[id].size()))});
+        surfaces.push_back(std::move(s));
+      }
+      files.push_back(cell_writer_->write(static_cast<std::int64_t>(msg.header.step), msg.header.time, surfaces).string());
+    }
+    link_.send(protocol::make_output_done(msg.header.step, files));
+  }
+
+  void checkpoint(const protocol::Message& msg) {
+    const fs::path path = fs::path(protocol::read_directory(msg)) / (file_role() + ".h5");
+    io::CheckpointWriter w(path);
+    for (std::size_t id = 0; id < cells_.size(); ++id) {
+      const auto& x = cells_[id].mesh.vertices;
+      w.write("cell_" + std::to_string(id), std::span<const double>(x.data(), static_cast<std::size_t>(x.size())),
+              {static_cast<std::size_t>(x.cols()), 3});
+    }
+    w.commit();
+    link_.send(protocol::make_checkpoint_done(msg.header.step, {path.string()}));
+  }
+
+  void restore(const fs::path& dir) {
+    io::CheckpointReader r(dir / (file_role() + ".h5"));
+    for (std::size_t id = 0; id < cells_.size(); ++id) {
+      auto& x = cells_[id].mesh.vertices;
+      const auto v = r.read_float64("cell_" + std::to_string(id), {static_cast<std::size_t>(x.cols()), 3});
+      x = Eigen::Map<const Positions>(v.data(), 3, x.cols());
+    }
+  }
+
+  std::string file_role() const {
+    std::string r = link_.role();
+    std::replace(r.begin(), r.end(), '/', '_');
+    return r;
+  }
+
+  participant::Participant& link_;
+  std::vector<Cell> cells_;
+  std::vector<double> positions_, forces_;  // all nodes, sent borrowed in POSITIONS_FORCES
+  Positions force_buffer_;
+  bool surfaces_ = false;
+  std::vector<io::CsvWriter> csv_;
+  std::optional<io::CellSeriesWriter> cell_writer_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"plexus-membrane: membrane participant of plexus"};
+  std::string endpoint, role = "membrane/0";
+  double heartbeat = 1, connect_timeout = 30;
+  app.add_option("--connect", endpoint, "the coupler's endpoint, e.g. tcp://head:5555")->required();
+  app.add_option("--role", role, "routing id: membrane/<index>")->capture_default_str();
+  app.add_option("--heartbeat", heartbeat, "heartbeat interval in s (a peer silent for 3 is lost)")->capture_default_str();
+  app.add_option("--connect-timeout", connect_timeout, "s to wait for the coupler's WELCOME")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  return participant::run_main(role, [&] {
+    participant::Options options;
+    options.heartbeat = std::chrono::milliseconds(static_cast<long>(heartbeat * 1000));
+    options.connect_timeout = std::chrono::milliseconds(static_cast<long>(connect_timeout * 1000));
+    participant::Participant link(endpoint, role, options);
+    try {
+      MembraneParticipant membrane(link);
+      membrane.serve();
+    } catch (const participant::Aborted&) {
+      throw;
+    } catch (const Error& e) {
+      link.abort(e.message());
+      throw;
+    }
+  });
+}
