@@ -16,6 +16,8 @@ double volume(const Mesh& mesh);
 double area(const Mesh& mesh);
 
 // Centre of the enclosed volume (a uniform solid), not the average of the nodes.
+// centroid, inertia_ellipsoid and taylor_deformation throw plexus::Error if the mesh encloses no
+// positive volume.
 Vec3 centroid(const Mesh& mesh);
 
 // The solid ellipsoid of uniform density with the same volume second moments as the enclosed
@@ -43,7 +45,8 @@ using SectionLoop = std::vector<Vec3>;
 // Section of the mesh by the plane through `point` with normal `normal` (any length > 0): the
 // triangle-plane intersection segments chained into closed loops. A node exactly on the plane
 // counts as lying on the positive side (symbolic perturbation), so a plane through nodes, edges or
-// whole triangles still gives closed loops with the exact section.
+// whole triangles still gives closed loops with the exact section: the limit of planes shifted
+// slightly towards -normal. A plane that only touches the mesh gives no loop.
 std::vector<SectionLoop> cross_section(const Mesh& mesh, const Vec3& point, const Vec3& normal);
 
 // Exact area of that section: the shoelace formula over its loops (holes count negative).
