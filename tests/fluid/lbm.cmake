@@ -1,0 +1,3 @@
+# Lattice Boltzmann core: lattices, collision, boundaries, stability (fluid/src/lbm_*.cpp).
+plexus_test(test_lbm_channel SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_lbm_channel.cpp LIBS plexus::fluid
+            LABEL unit TIMEOUT 120)
