@@ -206,9 +206,12 @@ class LbmSolver final : public FluidSolver {
     for (int z = 0; z < geo_.nz; ++z)
       for (int y = 0; y < geo_.ny; ++y) {
         const std::int32_t cell = dense_to_fluid_[geo_.index(x, y, z)];
-        if (cell >= 0) q += cell_moments(cell).u[0];
+        if (cell >= 0) {
+          const kernels::Moments m = cell_moments(cell);
+          q += m.rho * m.u[0];
+        }
       }
-    return q;
+    return q / params_.rho0;
   }
 
   std::optional<Instability> check_stability() const override {
@@ -338,7 +341,9 @@ class LbmSolver final : public FluidSolver {
             t[a] = (t[a] + size[a]) % size[a];
             continue;
           }
-          // A link through an edge or corner of the box takes the strictest of the faces.
+          // A link through an edge or corner of the box takes the strictest face: walls, then
+          // the inlet (so the inlet carries sum peak * profile less its corner links), then the
+          // outlet (which overwrites every population entering its plane anyway).
           if (crossed == BoundaryKind::Periodic || rank(face.kind) < rank(crossed)) crossed = face.kind;
         }
         if (crossed == BoundaryKind::Periodic) {

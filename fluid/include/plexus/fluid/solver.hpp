@@ -66,7 +66,8 @@ class FluidSolver {
   virtual std::vector<double> density_field() const = 0;
   // Sum of all populations (lattice units): conserved with closed walls.
   virtual double total_mass() const = 0;
-  // Volumetric flow rate sum u_x over the fluid cells of the plane x (lattice units).
+  // Flow rate through the plane x: sum of rho u_x / rho0 over its fluid cells (lattice
+  // units). The mass flux over rho0, so that it is conserved along the flow exactly.
   virtual double flow_rate(int x) const = 0;
 
   // NaN or local |u|/c_s above FluidParams::mach_limit anywhere: the worst cell, else nothing.
