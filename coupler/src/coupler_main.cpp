@@ -1,5 +1,5 @@
 // plexus-coupler: owns the time loop, the protocol, checkpoints and the run directory.
-//   plexus-coupler --scene SCENE.toml --out DIR --endpoint tcp://*:5555 [--restart]
+//   plexus-coupler --scene SCENE.toml --out DIR --endpoint tcp://*:5555 [--restart] [--allow-plaintext]
 // Participants connect to the endpoint (plexus-fluid --connect ..., plexus-membrane --connect ...).
 #include <CLI/CLI.hpp>
 
@@ -29,11 +29,13 @@ std::vector<char> read_bytes(const fs::path& p) {
 int main(int argc, char** argv) {
   CLI::App app{"plexus-coupler: the coupler of plexus"};
   std::string scene_path, out, endpoint;
-  bool restart = false;
+  bool restart = false, allow_plaintext = false;
   app.add_option("--scene", scene_path, "scene file (TOML)")->required()->check(CLI::ExistingFile);
   app.add_option("--out", out, "run directory")->required();
   app.add_option("--endpoint", endpoint, "endpoint to bind (default: [coupling] endpoint of the scene)");
   app.add_flag("--restart", restart, "resume from the last checkpoint in the run directory");
+  app.add_flag("--allow-plaintext", allow_plaintext,
+               "bind a non-loopback tcp:// endpoint without CURVE (a private network only)");
   CLI11_PARSE(app, argc, argv);
 
   std::unique_ptr<coupler::StepLoop> loop;
@@ -80,6 +82,7 @@ int main(int argc, char** argv) {
     options.liveness.heartbeat_interval = std::chrono::milliseconds(static_cast<long>(scene.heartbeat * 1000));
     options.liveness.heartbeat_timeout = 3 * options.liveness.heartbeat_interval;
     options.liveness.heartbeat_ttl = 3 * options.liveness.heartbeat_interval;
+    options.allow_plaintext_network = allow_plaintext;
     if (scene.curve) {
       transport::CurveServer curve;
       curve.keys.secret_key = transport::read_key_file(scene.server_key.string());

@@ -3,10 +3,12 @@
 // Gets its part of the scene in WELCOME, then answers the coupler: POSITIONS_FORCES are spread
 // onto the grid (seed eq. 15), STEP collides and streams (eqs. 1-2) and sends the velocities
 // interpolated at the same positions (eq. 16), OUTPUT writes fields, CHECKPOINT the populations.
+// Restarted from a checkpoint, it restores the populations and continues the field series.
 #include <CLI/CLI.hpp>
 
 #include <iostream>
 #include <map>
+#include <optional>
 
 #include "plexus/fluid/ibm.hpp"
 #include "plexus/fluid/scene.hpp"
@@ -98,17 +100,30 @@ class FluidParticipant {
     solver_->force_field().clear();
     if (solver_->steps_done() % 50 == 0)
       if (auto bad = solver_->check_stability()) {
-        write_fields(fs::path(run_directory_.empty() ? "." : run_directory_) / "instability", msg.header.step + 1,
-                     msg.header.time + msg.header.dt);
+        write_fields(series(fs::path(run_directory_.empty() ? "." : run_directory_) / "instability", false),
+                     msg.header.step + 1, msg.header.time + msg.header.dt);
         fail(bad->message(), bad->fix);
       }
     link_.send(protocol::make_step_done(msg.header.step + 1, msg.header.time + msg.header.dt));
   }
 
-  std::vector<std::string> write_fields(const fs::path& dir, std::uint64_t step, double time) {
-    io::UniformGrid grid{{std::size_t(geometry_.nx), std::size_t(geometry_.ny), std::size_t(geometry_.nz)},
-                         geometry_.dx, geometry_.origin};
-    auto& writer = writers_.try_emplace(dir.string(), dir, grid).first->second;
+  io::UniformGrid grid() const {
+    return {{std::size_t(geometry_.nx), std::size_t(geometry_.ny), std::size_t(geometry_.nz)}, geometry_.dx,
+            geometry_.origin};
+  }
+
+  // The series of `dir`; a restarted run continues the one it left at the checkpoint.
+  io::FluidSeriesWriter& series(const fs::path& dir, bool resumable) {
+    auto it = writers_.find(dir.string());
+    if (it != writers_.end()) return it->second;
+    if (resumable && restart_step_)
+      return writers_.emplace(dir.string(), io::FluidSeriesWriter::resume(dir, grid(), io::Precision::float64,
+                                                                          *restart_step_))
+          .first->second;
+    return writers_.emplace(dir.string(), io::FluidSeriesWriter(dir, grid())).first->second;
+  }
+
+  std::vector<std::string> write_fields(io::FluidSeriesWriter& writer, std::uint64_t step, double time) {
     std::vector<io::NodeField> fields;
     std::vector<double> velocity, pressure;
     const auto want = [&](const char* f) { return std::find(fields_.begin(), fields_.end(), f) != fields_.end(); };
@@ -132,7 +147,7 @@ class FluidParticipant {
 
   void output(const protocol::Message& msg) {
     run_directory_ = protocol::read_directory(msg);
-    auto files = write_fields(run_directory_, msg.header.step, msg.header.time);
+    auto files = write_fields(series(run_directory_, true), msg.header.step, msg.header.time);
     link_.send(protocol::make_output_done(msg.header.step, files));
   }
 
@@ -142,6 +157,7 @@ class FluidParticipant {
     const auto f = solver_->populations();
     w.write("populations", f, {f.size()});
     w.set_attribute("steps_done", static_cast<std::int64_t>(solver_->steps_done()));
+    w.set_attribute("step", static_cast<std::int64_t>(msg.header.step));
     w.commit();
     link_.send(protocol::make_checkpoint_done(msg.header.step, {path.string()}));
   }
@@ -150,6 +166,7 @@ class FluidParticipant {
     io::CheckpointReader r(dir / "fluid.h5");
     const auto f = r.read_float64("populations", {solver_->populations().size()});
     solver_->restore(f, r.int64_attribute("steps_done"));
+    restart_step_ = r.int64_attribute("step");
   }
 
   // main() sends the ABORT naming this participant as the origin.
@@ -163,6 +180,7 @@ class FluidParticipant {
   std::map<std::string, Points> points_;
   std::map<std::string, io::FluidSeriesWriter> writers_;
   std::string run_directory_;
+  std::optional<std::int64_t> restart_step_;  // the checkpoint's step, when restarted
 };
 
 }  // namespace

@@ -3,6 +3,7 @@
 // STEP: computes the node forces F(X_n) of every cell (seed eq. 12) and sends X_n, F_n;
 // VELOCITIES: moves the nodes, X_{n+1} = X_n + u dt (eq. 17); OUTPUT: cell surfaces and the
 // per-cell metrics (the seed's cross-section area among them); CHECKPOINT: node positions.
+// Restarted from a checkpoint, it restores the positions and continues the output series.
 #include <CLI/CLI.hpp>
 
 #include <iostream>
@@ -111,9 +112,13 @@ class MembraneParticipant {
   void output(const protocol::Message& msg) {
     const fs::path dir = protocol::read_directory(msg);
     std::vector<std::string> files;
+    // A restarted run continues the series it left at the checkpoint (docs/output.md, "Restarting a run").
     if (csv_.empty())
-      for (std::size_t id = 0; id < cells_.size(); ++id)
-        csv_.emplace_back(io::cell_metrics_path(dir, static_cast<std::int64_t>(id)), io::cell_metrics_columns());
+      for (std::size_t id = 0; id < cells_.size(); ++id) {
+        const fs::path path = io::cell_metrics_path(dir, static_cast<std::int64_t>(id));
+        csv_.push_back(restart_ ? io::CsvWriter::resume(path, io::cell_metrics_columns(), restart_->time)
+                                : io::CsvWriter(path, io::cell_metrics_columns()));
+      }
     for (std::size_t id = 0; id < cells_.size(); ++id) {
       const Mesh& m = cells_[id].mesh;
       const Vec3 c = centroid(m);
@@ -124,7 +129,9 @@ class MembraneParticipant {
       files.push_back(io::cell_metrics_path(dir, static_cast<std::int64_t>(id)).string());
     }
     if (surfaces_) {
-      if (!cell_writer_) cell_writer_.emplace(dir);
+      if (!cell_writer_)
+        cell_writer_.emplace(restart_ ? io::CellSeriesWriter::resume(dir, io::Precision::float64, restart_->step)
+                                      : io::CellSeriesWriter(dir));
       std::vector<io::CellSurface> surfaces;
       std::vector<Positions> forces(cells_.size());
       for (std::size_t id = 0; id < cells_.size(); ++id) {
@@ -152,6 +159,8 @@ class MembraneParticipant {
       w.write("cell_" + std::to_string(id), std::span<const double>(x.data(), static_cast<std::size_t>(x.size())),
               {static_cast<std::size_t>(x.cols()), 3});
     }
+    w.set_attribute("step", static_cast<std::int64_t>(msg.header.step));
+    w.set_attribute("time", msg.header.time);
     w.commit();
     link_.send(protocol::make_checkpoint_done(msg.header.step, {path.string()}));
   }
@@ -163,6 +172,7 @@ class MembraneParticipant {
       const auto v = r.read_float64("cell_" + std::to_string(id), {static_cast<std::size_t>(x.cols()), 3});
       x = Eigen::Map<const Positions>(v.data(), 3, x.cols());
     }
+    restart_ = Checkpoint{r.int64_attribute("step"), r.float64_attribute("time")};
   }
 
   std::string file_role() const {
@@ -178,6 +188,11 @@ class MembraneParticipant {
   bool surfaces_ = false;
   std::vector<io::CsvWriter> csv_;
   std::optional<io::CellSeriesWriter> cell_writer_;
+  struct Checkpoint {
+    std::int64_t step;
+    double time;  // s
+  };
+  std::optional<Checkpoint> restart_;  // the checkpoint restored from, when restarted
 };
 
 }  // namespace
