@@ -1,0 +1,16 @@
+# The coupled capsule scene through the three processes (configs/capsule_shear.toml): physics
+# bounds, checkpoint/restart bit-identity, and the coupler on a separate network namespace.
+add_library(plexus_coupled_test_support STATIC ${CMAKE_CURRENT_LIST_DIR}/test_coupled_support.cpp)
+target_link_libraries(plexus_coupled_test_support PUBLIC hdf5::hdf5 tomlplusplus::tomlplusplus PRIVATE plexus::options)
+target_compile_definitions(plexus_coupled_test_support PRIVATE PLEXUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                               PLEXUS_BINARY_DIR="${PROJECT_BINARY_DIR}")
+set(PLEXUS_COUPLED_PROGRAMS plexus plexus-coupler plexus-fluid plexus-membrane)
+
+plexus_test(test_coupled SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_coupled.cpp
+            LIBS plexus_coupled_test_support LABEL integration TIMEOUT 120)
+add_dependencies(test_coupled ${PLEXUS_COUPLED_PROGRAMS})
+
+# Needs root and iproute2 (skips with the reason otherwise).
+plexus_test(test_netns SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_netns.cpp
+            LIBS plexus_coupled_test_support LABEL integration TIMEOUT 120)
+add_dependencies(test_netns ${PLEXUS_COUPLED_PROGRAMS})

@@ -1,0 +1,53 @@
+// Helpers of the coupled-run tests: shortened copies of configs/capsule_shear.toml, child
+// processes with bounded waits, and reading back what a run wrote (CSV series, HDF5 datasets).
+#pragma once
+#include <sys/types.h>
+
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace plexus::test {
+
+std::filesystem::path program(const std::string& name);  // PLEXUS_BINARY_DIR/bin/<name>
+
+// A copy of configs/capsule_shear.toml in `dir` run for `steps` steps, with output and
+// checkpoints every so many steps (0: none) and, if not empty, this [coupling] endpoint.
+std::filesystem::path capsule_scene(const std::filesystem::path& dir, std::int64_t steps, std::int64_t output_every,
+                                    std::int64_t checkpoint_every, const std::string& endpoint = "");
+
+// A child process in its own process group, its output to `log`.
+class Child {
+ public:
+  Child(const std::vector<std::string>& argv, const std::filesystem::path& log);
+  Child(const Child&) = delete;
+  Child& operator=(const Child&) = delete;
+  ~Child();  // kills the group if still running
+
+  // The exit status, or -1 if it was still running after `timeout` (then it is killed).
+  int wait(std::chrono::milliseconds timeout);
+  void signal(int sig) const;
+  bool running() const { return pid_ > 0; }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+// Runs argv to completion (killed after `timeout`); the exit status, -1 on timeout.
+int run(const std::vector<std::string>& argv, const std::filesystem::path& log,
+        std::chrono::milliseconds timeout = std::chrono::seconds(60));
+
+std::string read_text(const std::filesystem::path& path);
+
+// The rows of a CSV series (header skipped), one vector of numbers per row.
+std::vector<std::vector<double>> read_csv_rows(const std::filesystem::path& path);
+
+// A float64 dataset of an HDF5 file, flattened; throws if missing.
+std::vector<double> read_dataset(const std::filesystem::path& file, const std::string& name);
+
+// A fresh, empty directory under the system temporary directory.
+std::filesystem::path fresh_directory(const std::string& name);
+
+}  // namespace plexus::test
