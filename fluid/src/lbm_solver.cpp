@@ -1,7 +1,7 @@
 // Lattice Boltzmann solver on the fluid cells only, with AA-pattern streaming in place.
 //
-// Storage: one array of populations, structure of arrays, f[i * n + cell] over the n fluid
-// cells (solid cells are neither stored nor updated), and one table link[i * n + cell]:
+// Storage: one array of populations, structure of arrays, f[i * stride + cell] over the n
+// fluid cells (solid cells are neither stored nor updated), one table link[i * stride + cell]:
 // the storage index of the population pair (cell, cell + c_i) — for a fluid neighbour
 // (cell + c_i, i); for a bounce-back link (cell, opposite(i)).
 //
@@ -128,12 +128,15 @@ class LbmSolver final : public FluidSolver {
       }
     n_ = fluid_to_dense_.size();
     if (n_ == 0) throw Error("fluid geometry: every cell is solid", "check the mask (0 = fluid, 1 = solid)");
-    if (n_ * L::q >= std::numeric_limits<std::uint32_t>::max())
+    // The Q arrays are padded so that they do not start a multiple of 4 KiB apart: equal
+    // low address bits in 27 concurrent streams alias in the caches and the load-store unit.
+    stride_ = (n_ + 7) / 8 * 8 + 16;
+    if (stride_ * L::q >= std::numeric_limits<std::uint32_t>::max())
       throw Error("fluid geometry: " + std::to_string(n_) + " fluid cells exceed the 32-bit link table",
                   "coarsen the grid or split the domain into blocks");
     has_body_force_ = params_.body_force[0] != 0 || params_.body_force[1] != 0 || params_.body_force[2] != 0;
     build_links();
-    f_.resize(n_ * L::q);
+    f_.resize(stride_ * L::q);
     for (std::size_t x = 0; x < n_; ++x) set_equilibrium(static_cast<std::int32_t>(x), params_.rho0, {0, 0, 0});
     force_.resize(n_);
   }
@@ -256,8 +259,8 @@ class LbmSolver final : public FluidSolver {
  private:
   // Storage index of the population f_i that the next step reads for cell x.
   std::size_t read_index(std::size_t x, int i) const {
-    if (steps_ % 2 == 0) return static_cast<std::size_t>(i) * n_ + x;
-    return link_[static_cast<std::size_t>(L::opposite[i]) * n_ + x];
+    if (steps_ % 2 == 0) return static_cast<std::size_t>(i) * stride_ + x;
+    return link_[static_cast<std::size_t>(L::opposite[i]) * stride_ + x];
   }
 
   // Body force plus the immersed-boundary force of a cell, or nullptr where both are zero.
@@ -305,32 +308,36 @@ class LbmSolver final : public FluidSolver {
   void sweep() {
     double* const f = f_.data();
     const std::uint32_t* const link = link_.data();
-    const std::size_t n = n_;
+    const std::size_t n = n_, stride = stride_;
 #pragma omp parallel for schedule(static) if (n >= parallel_threshold)
     for (std::size_t x = 0; x < n; ++x) {
       double cell[L::q], g[3];
       if constexpr (Even) {
-        for (int i = 0; i < L::q; ++i) cell[i] = f[i * n + x];
+        #pragma GCC unroll 27
+        for (int i = 0; i < L::q; ++i) cell[i] = f[i * stride + x];
       } else {
-        for (int i = 0; i < L::q; ++i) cell[i] = f[link[L::opposite[i] * n + x]];
+        #pragma GCC unroll 27
+        for (int i = 0; i < L::q; ++i) cell[i] = f[link[L::opposite[i] * stride + x]];
       }
       Collide(cell, relax_, cell_force(x, g));
       if constexpr (Even) {
-        for (int i = 0; i < L::q; ++i) f[L::opposite[i] * n + x] = cell[i];
+        #pragma GCC unroll 27
+        for (int i = 0; i < L::q; ++i) f[L::opposite[i] * stride + x] = cell[i];
       } else {
-        for (int i = 0; i < L::q; ++i) f[link[i * n + x]] = cell[i];
+        #pragma GCC unroll 27
+        for (int i = 0; i < L::q; ++i) f[link[i * stride + x]] = cell[i];
       }
     }
   }
 
   // The link table and the boundary lists, from Geometry::solid and Geometry::faces.
   void build_links() {
-    link_.resize(n_ * L::q);
+    link_.resize(stride_ * L::q);
     const int size[3] = {geo_.nx, geo_.ny, geo_.nz};
     for (std::size_t x = 0; x < n_; ++x) {
       const std::array<int, 3> p = coordinates(static_cast<std::int32_t>(x));
       for (int i = 0; i < L::q; ++i) {
-        const std::size_t bounce = static_cast<std::size_t>(L::opposite[i]) * n_ + x;
+        const std::size_t bounce = static_cast<std::size_t>(L::opposite[i]) * stride_ + x;
         int t[3];
         BoundaryKind crossed = BoundaryKind::Periodic;
         for (int a = 0; a < 3; ++a) {
@@ -348,11 +355,11 @@ class LbmSolver final : public FluidSolver {
         }
         if (crossed == BoundaryKind::Periodic) {
           const std::int32_t target = dense_to_fluid_[geo_.index(t[0], t[1], t[2])];
-          link_[static_cast<std::size_t>(i) * n_ + x] =
-              static_cast<std::uint32_t>(target >= 0 ? static_cast<std::size_t>(i) * n_ + target : bounce);
+          link_[static_cast<std::size_t>(i) * stride_ + x] =
+              static_cast<std::uint32_t>(target >= 0 ? static_cast<std::size_t>(i) * stride_ + target : bounce);
           continue;
         }
-        link_[static_cast<std::size_t>(i) * n_ + x] = static_cast<std::uint32_t>(bounce);
+        link_[static_cast<std::size_t>(i) * stride_ + x] = static_cast<std::uint32_t>(bounce);
         std::array<double, 3> uw{0, 0, 0};
         if (crossed == BoundaryKind::MovingWall) {
           const int a = which_face_axis(p, i, BoundaryKind::MovingWall);
@@ -401,7 +408,8 @@ class LbmSolver final : public FluidSolver {
   FluidParams params_;
   kernels::Relaxation relax_;
   bool has_body_force_ = false;
-  std::size_t n_ = 0;
+  std::size_t n_ = 0;       // fluid cells
+  std::size_t stride_ = 0;  // distance between the arrays of two directions, >= n_
   std::vector<std::int32_t> dense_to_fluid_;
   std::vector<std::int64_t> fluid_to_dense_;
   std::vector<double> f_;

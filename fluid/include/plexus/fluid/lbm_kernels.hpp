@@ -39,6 +39,7 @@ struct Moments {
 template <class L>
 inline Moments moments(const double* f, const double* g) {
   double rho = 0, jx = 0, jy = 0, jz = 0;
+  #pragma GCC unroll 27
   for (int i = 0; i < L::q; ++i) {
     rho += f[i];
     jx += f[i] * L::c[i][0];
@@ -75,9 +76,11 @@ template <class L>
 inline void collide_bgk(double* f, const Relaxation& r, const double* g) {
   const Moments m = moments<L>(f, g);
   const double omega = r.omega_plus;
+  #pragma GCC unroll 27
   for (int i = 0; i < L::q; ++i) f[i] -= omega * (f[i] - equilibrium<L>(i, m.rho, m.u));
   if (g) {
     const double scale = 1.0 - 0.5 * omega;
+    #pragma GCC unroll 27
     for (int i = 0; i < L::q; ++i) f[i] += scale * guo_source<L>(i, m.u, g);
   }
 }
@@ -86,11 +89,14 @@ template <class L>
 inline void collide_trt(double* f, const Relaxation& r, const double* g) {
   const Moments m = moments<L>(f, g);
   double feq[L::q], source[L::q];
+  #pragma GCC unroll 27
   for (int i = 0; i < L::q; ++i) feq[i] = equilibrium<L>(i, m.rho, m.u);
+  #pragma GCC unroll 27
   for (int i = 0; i < L::q; ++i) source[i] = g ? guo_source<L>(i, m.u, g) : 0.0;
   const double wp = r.omega_plus, wm = r.omega_minus;
   const double sp = 1.0 - 0.5 * wp, sm = 1.0 - 0.5 * wm;
   f[0] += -wp * (f[0] - feq[0]) + sp * source[0];  // the rest population is symmetric
+  #pragma GCC unroll 27
   for (int i = 1; i < L::q; ++i) {
     const int o = L::opposite[i];
     if (o < i) continue;  // each pair once

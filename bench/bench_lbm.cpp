@@ -1,0 +1,207 @@
+// Lattice Boltzmann throughput against the memory roofline, and run time against error.
+//
+// 1. Memory bandwidth from a STREAM-like triad a = b + s c, counted as the 32 bytes per element
+//    it really moves (read b, c; write-allocate and write a).
+// 2. MLUPS (million fluid-cell updates per second) for D3Q19/D3Q27 x BGK/TRT on a dense box
+//    and on a plexus-like box with ~35 % solid pillars, on 1 and 2 threads; the roofline is
+//    bandwidth / (2 Q 8 bytes): 432 B per update for D3Q27, 304 B for D3Q19 (AA pattern,
+//    populations only; odd steps also read Q 4 bytes of link table).
+// 3. Accuracy: force-driven plane Poiseuille and square duct, L2 error against the analytic
+//    solutions (validation-data.md §5) and the seconds to reach steady state.
+// Medians of several repetitions. Not a test: run it with bench/run_all.sh.
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <vector>
+
+#include "plexus/fluid/solver.hpp"
+
+using namespace plexus::fluid;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+// Triad bandwidth in bytes/s with the current thread count.
+double triad_bandwidth(int repetitions) {
+  const std::size_t n = std::size_t(1) << 25;  // 3 x 256 MiB, far beyond the caches
+  std::vector<double> a(n), b(n, 1.0), c(n, 2.0);
+#pragma omp parallel for schedule(static)
+  for (std::size_t k = 0; k < n; ++k) a[k] = 0.0;  // first touch by the threads that use it
+  std::vector<double> rates;
+  for (int r = 0; r < repetitions; ++r) {
+    const auto t0 = Clock::now();
+#pragma omp parallel for schedule(static)
+    for (std::size_t k = 0; k < n; ++k) a[k] = b[k] + 3.0 * c[k];
+    rates.push_back(32.0 * n / seconds_since(t0));
+  }
+  if (a[n / 2] != 7.0) std::printf("triad result wrong\n");
+  return median(rates);
+}
+
+Geometry dense_box(int n) {
+  Geometry g;
+  g.nx = g.ny = g.nz = n;
+  g.solid.assign(std::size_t(n) * n * n, 0);
+  for (auto& f : g.faces) f.kind = BoundaryKind::Periodic;
+  return g;
+}
+
+// Pillars (cylinders along z) on a staggered grid between y walls, like the plexus's
+// intussusceptive pillars: about 35 % of the cells solid.
+Geometry pillar_box(int n) {
+  Geometry g = dense_box(n);
+  g.face(Face::YMin).kind = g.face(Face::YMax).kind = BoundaryKind::Wall;
+  const double spacing = n / 4.0, radius = 0.33 * spacing;
+  for (int z = 0; z < n; ++z)
+    for (int y = 0; y < n; ++y)
+      for (int x = 0; x < n; ++x)
+        for (int i = 0; i < 5; ++i)
+          for (int j = 0; j < 5; ++j) {
+            const double cx = i * spacing + (j % 2) * spacing / 2, cy = j * spacing;
+            if (std::hypot(x - cx, y - cy) < radius) g.solid[g.index(x, y, z)] = 1;
+          }
+  return g;
+}
+
+double mlups(const Geometry& geo, LatticeKind lattice, Collision collision, int repetitions) {
+  FluidParams p;
+  p.lattice = lattice;
+  p.collision = collision;
+  p.tau = 0.8;
+  p.body_force = {1e-6, 0, 0};
+  auto s = make_solver(geo, p);
+  const int steps = 10;  // even: as many AA even as odd steps
+  for (int t = 0; t < 2; ++t) s->step();
+  std::vector<double> rates;
+  for (int r = 0; r < repetitions; ++r) {
+    const auto t0 = Clock::now();
+    for (int t = 0; t < steps; ++t) s->step();
+    rates.push_back(double(s->fluid_cells()) * steps / seconds_since(t0) / 1e6);
+  }
+  return median(rates);
+}
+
+const char* name(LatticeKind l) { return l == LatticeKind::D3Q19 ? "D3Q19" : "D3Q27"; }
+const char* name(Collision c) { return c == Collision::BGK ? "BGK" : "TRT"; }
+int q(LatticeKind l) { return l == LatticeKind::D3Q19 ? 19 : 27; }
+
+void throughput() {
+  const int n = 64, repetitions = 5;
+  const Geometry dense = dense_box(n), pillars = pillar_box(n);
+  std::printf("\n== Throughput: %d^3 box, tau 0.8, median of %d x 10 steps ==\n", n, repetitions);
+  std::printf("pillar box: %.1f %% solid\n", 100 * (1 - pillars.fluid_fraction()));
+  std::printf("%-7s %-5s %-4s %-8s %10s %10s %10s %9s\n", "threads", "lat", "coll", "geometry", "triad GB/s",
+              "MLUPS", "roof MLUPS", "fraction");
+  for (int threads : {1, 2}) {
+    omp_set_num_threads(threads);
+    const double bandwidth = triad_bandwidth(repetitions);
+    for (LatticeKind lattice : {LatticeKind::D3Q27, LatticeKind::D3Q19})
+      for (Collision collision : {Collision::BGK, Collision::TRT})
+        for (const Geometry* geo : {&dense, &pillars}) {
+          const double rate = mlups(*geo, lattice, collision, repetitions);
+          const double roof = bandwidth / (2.0 * q(lattice) * 8) / 1e6;
+          std::printf("%-7d %-5s %-4s %-8s %10.2f %10.2f %10.2f %9.2f\n", threads, name(lattice), name(collision),
+                      geo == &dense ? "dense" : "pillars", bandwidth / 1e9, rate, roof, rate / roof);
+        }
+  }
+}
+
+double l2(const std::vector<double>& u, const std::vector<double>& exact) {
+  double e = 0, r = 0;
+  for (std::size_t k = 0; k < u.size(); ++k) {
+    e += (u[k] - exact[k]) * (u[k] - exact[k]);
+    r += exact[k] * exact[k];
+  }
+  return std::sqrt(e / r);
+}
+
+// Steps until the velocity changes by less than 1e-10 of its maximum per 100 steps.
+void run_to_steady(FluidSolver& s) {
+  std::vector<double> last = s.velocity_field();
+  for (int k = 0; k < 2000; ++k) {
+    for (int t = 0; t < 100; ++t) s.step();
+    std::vector<double> now = s.velocity_field();
+    double change = 0, scale = 1e-300;
+    for (std::size_t i = 0; i < now.size(); ++i) {
+      change = std::max(change, std::abs(now[i] - last[i]));
+      scale = std::max(scale, std::abs(now[i]));
+    }
+    if (change < 1e-10 * scale) return;
+    last.swap(now);
+  }
+}
+
+// Channel (duct = false: plane Poiseuille, n x 1 cross-section) or square duct n x n.
+void accuracy_case(bool duct, int n, LatticeKind lattice, Collision collision) {
+  const double tau = 0.8, nu = (tau - 0.5) / 3, a = n / 2.0;
+  Geometry geo;
+  geo.nx = 1;
+  geo.ny = n;
+  geo.nz = duct ? n : 1;
+  geo.solid.assign(std::size_t(geo.ny) * geo.nz, 0);
+  geo.face(Face::XMin).kind = geo.face(Face::XMax).kind = BoundaryKind::Periodic;
+  if (!duct) geo.face(Face::ZMin).kind = geo.face(Face::ZMax).kind = BoundaryKind::Periodic;
+  const double u_max = 0.02;
+  const double g = duct ? u_max * nu / (0.294685 * a * a) : 8 * nu * u_max / (double(n) * n);
+  FluidParams p;
+  p.lattice = lattice;
+  p.collision = collision;
+  p.tau = tau;
+  p.body_force = {g, 0, 0};
+  omp_set_num_threads(1);
+  auto s = make_solver(geo, p);
+  const auto t0 = Clock::now();
+  run_to_steady(*s);
+  const double elapsed = seconds_since(t0);
+  const std::vector<double> u = s->velocity_field();
+  std::vector<double> num, exact;
+  for (int z = 0; z < geo.nz; ++z)
+    for (int y = 0; y < n; ++y) {
+      num.push_back(u[3 * geo.index(0, y, z)]);
+      if (!duct) {
+        exact.push_back(g / (2 * nu) * (y + 0.5) * (n - 0.5 - y));
+        continue;
+      }
+      const double yy = y + 0.5 - a, zz = z + 0.5 - a;
+      double sum = 0;
+      for (int k = 1; k < 80; k += 2) {
+        const double kp = k * std::numbers::pi / (2 * a);
+        sum += ((k - 1) / 2 % 2 ? -1.0 : 1.0) * (1 - std::cosh(kp * zz) / std::cosh(kp * a)) * std::cos(kp * yy) /
+               (double(k) * k * k);
+      }
+      exact.push_back(16 * g * a * a / (nu * std::pow(std::numbers::pi, 3)) * sum);
+    }
+  std::printf("%-10s %5d %-5s %-4s %12.3e %9.3f\n", duct ? "duct" : "poiseuille", n, name(lattice), name(collision),
+              l2(num, exact), elapsed);
+}
+
+void accuracy() {
+  std::printf("\n== Run time against error: tau 0.8, u_max 0.02, 1 thread, to steady state ==\n");
+  std::printf("%-10s %5s %-5s %-4s %12s %9s\n", "case", "n", "lat", "coll", "L2 error", "seconds");
+  for (bool duct : {false, true})
+    for (int n : duct ? std::vector<int>{8, 16, 32} : std::vector<int>{8, 16, 32, 64})
+      for (LatticeKind lattice : {LatticeKind::D3Q19, LatticeKind::D3Q27})
+        for (Collision collision : {Collision::BGK, Collision::TRT}) accuracy_case(duct, n, lattice, collision);
+}
+
+}  // namespace
+
+int main() {
+  std::printf("plexus-bench-lbm: lattice Boltzmann (AA pattern, sparse fluid cells), up to %d threads\n",
+              omp_get_max_threads());
+  throughput();
+  accuracy();
+  return 0;
+}
