@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <set>
 
 #include "plexus/io/checkpoint.hpp"
 #include "plexus/io/files.hpp"
@@ -280,17 +281,17 @@ LoopSummary StepLoop::run() {
   summary_.time = time_of(n);
   progress(n, last, summary_.time, true);
   for (const auto& p : settings_.participants) send(p.role, protocol::make_bye("end of the run"));
-  for (const auto& p : settings_.participants) {
-    // Each participant answers BYE before it exits; a lost peer at this point is not a fault.
-    const auto deadline = clock_type::now() + std::chrono::seconds(5);
-    bool said_bye = false;
-    while (!said_bye && clock_type::now() < deadline) {
-      auto event = endpoint_.poll(std::chrono::milliseconds(100));
-      if (!event) continue;
-      if (auto* r = std::get_if<transport::Received>(&*event))
-        said_bye = r->from == p.role && r->message.type() == MessageType::bye;
-      else if (auto* lost = std::get_if<transport::PeerLost>(&*event))
-        said_bye = lost->peer == p.role;
+  // Each participant answers BYE before it exits; a lost peer at this point is not a fault.
+  std::set<std::string> open;
+  for (const auto& p : settings_.participants) open.insert(p.role);
+  const auto deadline = clock_type::now() + std::chrono::seconds(5);
+  while (!open.empty() && clock_type::now() < deadline) {
+    auto event = endpoint_.poll(std::chrono::milliseconds(100));
+    if (!event) continue;
+    if (auto* r = std::get_if<transport::Received>(&*event)) {
+      if (r->message.type() == MessageType::bye) open.erase(r->from);
+    } else if (auto* lost = std::get_if<transport::PeerLost>(&*event)) {
+      open.erase(lost->peer);
     }
   }
   summary_.wall_seconds = std::chrono::duration<double>(clock_type::now() - start_).count();
