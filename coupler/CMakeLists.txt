@@ -18,3 +18,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/coupler_main.cpp AND TARGET plexus::tr
   target_link_libraries(plexus-coupler PRIVATE plexus::coupler_scene plexus::transport plexus::io CLI11::CLI11 plexus::options)
   set_target_properties(plexus-coupler PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PLEXUS_BIN_DIR})
 endif()
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/conform/CMakeLists.txt AND TARGET plexus::transport)
+  add_subdirectory(conform)
+endif()

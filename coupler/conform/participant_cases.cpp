@@ -1,0 +1,220 @@
+// The tool plays the coupler (a bound ROUTER) against a participant program started as
+//   PROGRAM --connect ipc://<work>/coupler.sock
+#include <signal.h>
+
+#include <fstream>
+
+#include "cases.hpp"
+#include "plexus/common/config.hpp"
+#include "plexus/coupler/scene.hpp"
+#include "plexus/protocol/messages.hpp"
+#include "wire.hpp"
+
+namespace plexus::conform {
+namespace {
+
+using namespace std::chrono_literals;
+using protocol::MessageType;
+constexpr std::uint64_t session = 0xc0ffee0ddba11;
+
+std::string endpoint_of(const Target& t) { return "ipc://" + (t.work / "coupler.sock").string(); }
+
+std::vector<std::string> argv_of(const Target& t, const std::string& endpoint) {
+  return {t.program.string(), "--connect", endpoint};
+}
+
+// The participant's part of the scene and its attachments, as plexus-coupler sends them.
+struct Welcome {
+  std::string config;
+  std::vector<char> image;
+  std::string image_name;
+  protocol::Message message() const {
+    std::vector<protocol::Field> attachments;
+    if (!image_name.empty())
+      attachments.push_back(protocol::Field::borrow_bytes(
+          image_name, std::as_bytes(std::span<const char>(image.data(), image.size()))));
+    return protocol::make_welcome({session, config, "SI"}, attachments);
+  }
+};
+
+Welcome welcome_for(const Target& t) {
+  const ConfigDocument doc = load_config_file(t.scene.string());
+  Welcome w;
+  w.config = coupler::participant_config(doc.root, t.role == "fluid" ? "fluid" : "membrane");
+  if (t.role == "fluid")
+    if (auto image = doc.root["geometry"]["image"].value<std::string>()) {
+      std::ifstream in(t.scene.parent_path() / *image, std::ios::binary);
+      w.image.assign(std::istreambuf_iterator<char>(in), {});
+      w.image_name = *image;
+    }
+  return w;
+}
+
+// HELLO in, WELCOME out (mangled if asked).
+void hello_welcome(RawPeer& c, const Target& t, const std::function<void(RawFrames&)>& mangle = {}) {
+  const protocol::Message hello = c.expect(MessageType::hello, 15s, "after start (HELLO)");
+  if (hello.header.session != 0) throw Fail("HELLO carries session " + std::to_string(hello.header.session) + ", not 0");
+  if (hello.header.sequence != 0) throw Fail("HELLO carries sequence " + std::to_string(hello.header.sequence));
+  const protocol::Hello h = protocol::read_hello(hello);
+  if (h.role != t.role) throw Fail("HELLO names the role '" + h.role + "', expected '" + t.role + "'");
+  c.send(welcome_for(t).message(), mangle);
+}
+
+// The handshake; returns dt [s] for the STEPs (the fluid's dt_max; 0.1 us for a membrane).
+double handshake(RawPeer& c, const Target& t) {
+  hello_welcome(c, t);
+  const protocol::ConfigAccepted cfg = protocol::read_config(c.expect(MessageType::config, 30s, "after WELCOME"));
+  if (t.role == "fluid" && !(cfg.dt_max > 0)) throw Fail("the fluid's CONFIG has no dt_max > 0");
+  if (t.role != "fluid" && cfg.node_count <= 0) throw Fail("the membrane's CONFIG has no node_count > 0");
+  return cfg.dt_max > 0 ? cfg.dt_max : 1e-7;
+}
+
+// One step n -> n+1 as the coupler drives it (docs/protocol.md 4.2), with no other participant:
+// a membrane gets zero velocities.
+void step(RawPeer& c, const Target& t, std::uint64_t n, double dt) {
+  const double time = static_cast<double>(n) * dt;
+  c.send(protocol::make_step(n, time, dt));
+  if (t.role != "fluid") {
+    const protocol::Message pf = c.expect(MessageType::positions_forces, 30s, "after STEP " + std::to_string(n));
+    if (pf.header.step != n) throw Fail("POSITIONS_FORCES of step " + std::to_string(pf.header.step) + " for STEP " + std::to_string(n));
+    const std::vector<double> u(protocol::read_node_data(pf).positions.size(), 0.0);
+    c.send(protocol::make_velocities(n, time, dt, u));
+  }
+  const protocol::Message done = c.expect(MessageType::step_done, 30s, "after STEP " + std::to_string(n));
+  if (done.header.step != n + 1)
+    throw Fail("STEP_DONE carries step " + std::to_string(done.header.step) + ", expected " + std::to_string(n + 1));
+}
+
+void bye(RawPeer& c, Program& p) {
+  c.send(protocol::make_bye("conformance case over"));
+  c.expect(MessageType::bye, 10s, "after the coupler's BYE");
+  expect_exit(p, true, 10s, "BYE");
+}
+
+// After a refusal the participant still runs; the coupler's ABORT ends it, non-zero, naming it.
+void abort_ends_it(RawPeer& c, Program& p) {
+  if (p.wait(0ms)) throw Fail("the program exited after the faulty message instead of answering ERROR and waiting");
+  // A frame refused before its sequence number was read leaves the receiver expecting that
+  // number, so the ABORT may be refused as out_of_order; the receiver then continues after it
+  // (docs/protocol.md section 5) and takes the next ABORT.
+  c.send(protocol::make_abort({"coupler", "conformance case over"}));
+  if (auto in = c.receive(2000ms); in && in->message && in->message->type() == MessageType::error &&
+                                   protocol::read_error(*in->message).fault == "out_of_order")
+    c.send(protocol::make_abort({"coupler", "conformance case over"}));
+  expect_exit(p, false, 10s, "ABORT");
+  expect_output_names(p, {"coupler"});
+}
+
+// A well-formed STEP, mangled, must be answered with ERROR naming `fault`.
+Case refused(std::string fault, std::function<void(RawFrames&)> mangle) {
+  return [fault, mangle](const Target& t) {
+    zmq::context_t ctx;
+    RawPeer c = RawPeer::router(ctx, endpoint_of(t), session, t.role);
+    Program p(argv_of(t, endpoint_of(t)), t.work / "program.log");
+    const double dt = handshake(c, t);
+    c.send(protocol::make_step(0, 0, dt), mangle);
+    expect_error_fault(c, fault, 10s);
+    abort_ends_it(c, p);
+    return true;
+  };
+}
+
+// The coupler dies (SIGKILL) or freezes (SIGSTOP) after the first STEP.
+Case peer_lost(int sig) {
+  return [sig](const Target& t) {
+    ForkedPeer coupler([&](const std::function<void()>& reached) {
+      zmq::context_t ctx;
+      RawPeer c = RawPeer::router(ctx, endpoint_of(t), session, t.role);
+      const double dt = handshake(c, t);
+      c.send(protocol::make_step(0, 0, dt));
+      reached();
+      for (;;) (void)c.receive(1000ms);
+    });
+    Program p(argv_of(t, endpoint_of(t)), t.work / "program.log");
+    if (!coupler.wait_reached(45s)) throw Fail("the handshake with the played coupler did not complete");
+    coupler.signal(sig);
+    expect_exit(p, false, 10s, std::string(sig == SIGKILL ? "kill -9" : "SIGSTOP") + " of its coupler");
+    expect_output_names(p, {"coupler"});
+    return true;
+  };
+}
+
+}  // namespace
+
+std::vector<NamedCase> participant_cases() {
+  return {
+      {"handshake-ok",
+       [](const Target& t) {
+         zmq::context_t ctx;
+         RawPeer c = RawPeer::router(ctx, endpoint_of(t), session, t.role);
+         Program p(argv_of(t, endpoint_of(t)), t.work / "program.log");
+         handshake(c, t);
+         bye(c, p);
+         return true;
+       }},
+      {"version-major-refused",
+       [](const Target& t) {
+         zmq::context_t ctx;
+         RawPeer c = RawPeer::router(ctx, endpoint_of(t), session, t.role);
+         Program p(argv_of(t, endpoint_of(t)), t.work / "program.log");
+         hello_welcome(c, t, [](RawFrames& f) { put_u16(f, major_at, 2); });
+         expect_exit(p, false, 10s, "a WELCOME of protocol 2.0");
+         expect_output_names(p, {"2.0"});
+         return true;
+       }},
+      {"version-minor-accepted",
+       [](const Target& t) {
+         zmq::context_t ctx;
+         RawPeer c = RawPeer::router(ctx, endpoint_of(t), session, t.role);
+         Program p(argv_of(t, endpoint_of(t)), t.work / "program.log");
+         hello_welcome(c, t, [](RawFrames& f) { put_u16(f, minor_at, 9); });
+         c.expect(MessageType::config, 30s, "after a WELCOME of protocol 1.9");
+         bye(c, p);
+         return true;
+       }},
+      {"wrong-session", refused("wrong_session", [](RawFrames& f) { put_u64(f, session_at, session + 1); })},
+      {"unknown-type", refused("unknown_type", [](RawFrames& f) { put_u16(f, type_at, 99); })},
+      {"truncated-frame", refused("truncated", [](RawFrames& f) { f[0].resize(40); })},
+      {"oversized-frame", refused("oversized", [](RawFrames& f) { f[0].resize(64); })},
+      {"out-of-order-sequence", refused("out_of_order", [](RawFrames& f) { put_u64(f, sequence_at, 7); })},
+      {"peer-killed", peer_lost(SIGKILL)},
+      {"peer-frozen", peer_lost(SIGSTOP)},
+      {"peer-never-connects",
+       [](const Target& t) {
+         auto argv = argv_of(t, endpoint_of(t));
+         argv.insert(argv.end(), {"--connect-timeout", "3"});
+         Program p(argv, t.work / "program.log");
+         expect_exit(p, false, 13s, "3 s without a coupler (--connect-timeout 3)");
+         expect_output_names(p, {"coupler"});
+         return true;
+       }},
+      {"abort-propagation",
+       [](const Target& t) {
+         zmq::context_t ctx;
+         RawPeer c = RawPeer::router(ctx, endpoint_of(t), session, t.role);
+         Program p(argv_of(t, endpoint_of(t)), t.work / "program.log");
+         const double dt = handshake(c, t);
+         step(c, t, 0, dt);
+         const std::string origin = t.role == "fluid" ? "membrane/0" : "fluid";
+         c.send(protocol::make_abort({origin, "conformance: the other participant diverged"}));
+         expect_exit(p, false, 10s, "an ABORT from " + origin);
+         expect_output_names(p, {origin});
+         return true;
+       }},
+      {"clean-bye",
+       [](const Target& t) {
+         zmq::context_t ctx;
+         RawPeer c = RawPeer::router(ctx, endpoint_of(t), session, t.role);
+         Program p(argv_of(t, endpoint_of(t)), t.work / "program.log");
+         const double dt = handshake(c, t);
+         for (std::uint64_t n = 0; n < 3; ++n) step(c, t, n, dt);
+         bye(c, p);
+         return true;
+       }},
+      // Participants take CURVE keys from their deployment, not from the coupler: this case
+      // judges the coupler's ZAP allow-list (coupler mode).
+      {"curve-unknown-key-refused", [](const Target&) { return false; }},
+  };
+}
+
+}  // namespace plexus::conform
