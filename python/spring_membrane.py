@@ -29,6 +29,7 @@ import tomllib
 
 import numpy as np
 import zmq
+from zmq.utils.monitor import recv_monitor_message
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import plexus_protocol as pp  # noqa: E402
@@ -265,30 +266,37 @@ class Link:
     def send(self, msg):
         pp.send(self.sock, self.channel, msg)
 
-    def receive(self, timeout_s, waiting_for):
+    def receive(self, timeout_s, waiting_for, refusal_ends=False):
         """The next valid message of the coupler. Refused messages are answered with ERROR and
-        skipped; ABORT raises Aborted; a lost coupler or timeout_s of silence raises Refusal."""
+        skipped (or end the run, if refusal_ends: in the handshake); an ABORT raises Aborted even
+        when its sequence number is off (the refused message before it took one); a lost coupler
+        or timeout_s of silence raises Refusal."""
         deadline = time.monotonic() + timeout_s
         while True:
             left = deadline - time.monotonic()
             if left <= 0:
-                raise Refusal(f"no {waiting_for} from the coupler within {timeout_s:g} s; fix: check the "
-                              "coupler's log, or raise --idle-timeout")
+                raise Refusal(f"no {waiting_for} from the coupler within {timeout_s:g} s; fix: start "
+                              "plexus-coupler first, check the endpoint and its log, or raise the timeout")
             events = dict(self.poller.poll(min(left, 0.5) * 1000))
             if self.monitor in events:
-                event = zmq.utils.monitor.recv_monitor_message(self.monitor)
+                event = recv_monitor_message(self.monitor)
                 if event["event"] == zmq.EVENT_DISCONNECTED:
                     raise Refusal(f"peer lost: coupler (last seen at step {self.last_step}); fix: see the "
                                   "coupler's log; the run stops")
             if self.sock not in events:
                 continue
+            msg = None
             try:
                 msg = pp.decode(self.sock.recv_multipart())
                 self.channel.check(msg)
             except pp.DecodeError as e:
                 print(f"{self.role}: refused a message from the coupler: {e}", file=sys.stderr, flush=True)
                 self.send(pp.error(self.role, "coupler", e))
-                continue
+                if refusal_ends:
+                    raise Refusal(f"the coupler's {waiting_for} was refused: {e}; fix: use a plexus-coupler "
+                                  f"of protocol {pp.VERSION_MAJOR}.x") from None
+                if msg is None or msg.type != "ABORT":
+                    continue
             self.last_step = msg.step
             if msg.type == "ABORT":
                 raise Aborted(f"run aborted by {msg.map.get('origin', 'coupler')}: {msg.map.get('reason', '')}")
@@ -302,11 +310,11 @@ class Link:
 
 
 class SpringMembrane:
-    def __init__(self, link, idle_timeout):
+    def __init__(self, link, connect_timeout, idle_timeout):
         self.link, self.idle_timeout = link, idle_timeout
         self.started, self.waiting = time.monotonic(), 0.0
         self.series = {}  # cell -> open CSV file
-        welcome = link.receive(idle_timeout, "WELCOME")
+        welcome = link.receive(connect_timeout, "WELCOME", refusal_ends=True)
         if welcome.type == "ERROR":
             raise Refusal(f"the coupler refused the HELLO: {welcome.map.get('reason', '')}; fix: use a coupler "
                           f"of protocol {pp.VERSION_MAJOR}.x and a role of the scene")
@@ -416,8 +424,8 @@ def main():
     parser.add_argument("--connect", required=True, help="the coupler's endpoint, e.g. ipc:///tmp/run/coupler.sock")
     parser.add_argument("--role", default="membrane/0", help="routing id: membrane/<index>")
     parser.add_argument("--heartbeat", type=float, default=1.0, help="s; a peer silent for 3 is lost")
-    parser.add_argument("--idle-timeout", type=float, default=600.0,
-                        help="s to wait for the WELCOME and for each request of the coupler")
+    parser.add_argument("--connect-timeout", type=float, default=30.0, help="s to wait for the coupler's WELCOME")
+    parser.add_argument("--idle-timeout", type=float, default=600.0, help="s to wait for each request of the coupler")
     args = parser.parse_args()
     if not re.fullmatch(r"membrane/\d+", args.role):
         parser.error(f"--role {args.role}: a membrane role is membrane/<index>, e.g. membrane/0")
@@ -425,7 +433,7 @@ def main():
     link.send(pp.hello(args.role, SOFTWARE_VERSION, ["checkpoint", "output"]))
     membrane = None
     try:
-        membrane = SpringMembrane(link, args.idle_timeout)
+        membrane = SpringMembrane(link, args.connect_timeout, args.idle_timeout)
         membrane.serve()
         return 0
     except Aborted as e:
