@@ -215,7 +215,8 @@ def read_cells(config):
         gs = quantity(membrane.pop("ks"), TENSION, "membrane.ks") / 3
     if "volume" in membrane:
         kv = quantity(membrane.pop("volume"), TENSION, "membrane.volume")
-    for key in membrane:
+    if membrane:
+        key = next(iter(membrane))
         raise Refusal(f"membrane.{key}: the spring membrane has only ks (= 3 Gs) and volume; fix: remove "
                       f"{key}, or run this scene with plexus-membrane (FEM: law, ka, area and bending terms)")
     if gs <= 0 or kv < 0:
@@ -238,7 +239,8 @@ def read_cells(config):
             raise Refusal(f"{where}.center: expected three lengths, got {center!r}; fix: "
                           "center = [\"20 um\", \"30 um\", \"5 um\"]")
         center = np.array([quantity(c, LENGTH, f"{where}.center[{k}]") for k, c in enumerate(center)])
-        for key in cell:
+        if cell:
+            key = next(iter(cell))
             raise Refusal(f"{where}.{key}: not a key of a spring-membrane cell; fix: remove it (keys: shape, "
                           "radius, subdivisions, center)")
         x, t = icosphere(subdivisions, radius)
