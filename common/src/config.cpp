@@ -75,7 +75,7 @@ std::vector<double> ConfigNode::quantity_array(const std::string& key, Dimension
   const toml::node& node = get(key);
   const toml::array* a = node.as_array();
   if (!a || (n != 0 && a->size() != n))
-    fail(key, "expected an array of " + std::to_string(n) + " quantities",
+    fail(key, n ? "expected an array of " + std::to_string(n) + " quantities" : std::string("expected an array of quantities"),
          "write e.g. " + key + " = [\"10 um\", \"20 um\", \"5 um\"]");
   std::vector<double> out;
   for (std::size_t i = 0; i < a->size(); ++i)

@@ -54,7 +54,8 @@ int check(const fs::path& scene_path) {
       std::cout << "          Ca = " << viscosity * gamma * radius / ms.moduli.ks << " (mu gamma r / ks, gamma = "
                 << gamma << " 1/s, r = " << radius * 1e6 << " um)\n";
     } else {
-      std::cout << "membrane: " << ms.cells.size() << " cells (membrane-only scene: quasi-static)\n";
+      std::cout << "membrane: " << ms.cells.size() << " cells, membrane only: quasi-static, "
+                << (ms.loads ? ms.loads->forces.size() : 0) << " load steps\n";
     }
   }
   if (cs.duration && dt > 0)

@@ -174,19 +174,21 @@ void StepLoop::handshake() {
                      "a participant starts with HELLO and answers WELCOME with CONFIG (docs/protocol.md 4.1)");
     }
   }
-  if (fluid_) dt_ = accepted.at("fluid").dt_max;
+  // The fluid's dt is the coupling step. A membrane-only scene is quasi-static: a step is one
+  // load, and its "time" counts loads (dt = 1).
+  dt_ = fluid_ ? accepted.at("fluid").dt_max : 1.0;
   if (!(dt_ > 0))
-    throw RunFault(fluid_ ? "fluid" : "coupler", 0, "no time step: the fluid reported dt = " + std::to_string(dt_),
-                   "scenes without a fluid are run by their own tools (see README)");
+    throw RunFault("fluid", 0, "reported the time step dt = " + std::to_string(dt_),
+                   "the fluid must report its dt in CONFIG (dt_max)");
 }
 
 void StepLoop::step(std::uint64_t n, double t) {
   current_step_ = n;
-  // 1. membranes: F(X_n) and X_n
-  std::vector<protocol::Message> nodes;
+  // 1. membranes: F(X_n) and X_n (in a membrane-only scene: relax under the n-th load)
   for (const auto& m : membranes_) send(m, protocol::make_step(n, t, dt_));
-  for (const auto& m : membranes_) nodes.push_back(wait_for(m, MessageType::positions_forces, n));
+  std::vector<protocol::Message> nodes;
   if (fluid_) {
+    for (const auto& m : membranes_) nodes.push_back(wait_for(m, MessageType::positions_forces, n));
     // 2. fluid: spread, collide and stream, interpolate
     for (std::size_t i = 0; i < membranes_.size(); ++i) {
       const auto d = protocol::read_node_data(nodes[i]);

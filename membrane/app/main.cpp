@@ -15,6 +15,7 @@
 #include "plexus/membrane/measures.hpp"
 #include "plexus/membrane/scene.hpp"
 #include "plexus/membrane/topology.hpp"
+#include "plexus/membrane/tweezers.hpp"
 #include "plexus/participant/participant.hpp"
 
 namespace fs = std::filesystem;
@@ -36,6 +37,7 @@ class MembraneParticipant {
     const ConfigDocument doc = load_config_string(link.config(), "WELCOME config");
     ConfigNode root(doc.root, "");
     MembraneScene scene = read_membrane_scene(root, link.scene_dir());
+    loads_ = scene.loads;
     if (auto output = doc.root["output"].as_table()) surfaces_ = (*output)["cells"].value_or(false);
     std::size_t nodes = 0;
     for (auto& spec : scene.cells) {
@@ -57,7 +59,7 @@ class MembraneParticipant {
     for (;;) {
       const protocol::Message msg = link_.next();
       switch (msg.type()) {
-        case MessageType::step: send_forces(msg); break;
+        case MessageType::step: loads_ ? relax_under_load(msg) : send_forces(msg); break;
         case MessageType::velocities: move(msg); break;
         case MessageType::output: output(msg); break;
         case MessageType::checkpoint: checkpoint(msg); break;
@@ -88,6 +90,27 @@ class MembraneParticipant {
       offset += static_cast<std::size_t>(3 * n);
     }
     link_.send(protocol::make_positions_forces(msg.header.step, msg.header.time, msg.header.dt, positions_, forces_));
+  }
+
+  // Membrane-only scenes, STEP n: relax every cell quasi-statically under the n-th tweezers
+  // force, starting from the previous equilibrium (tweezers.hpp; Mills et al. 2004).
+  void relax_under_load(const protocol::Message& msg) {
+    if (msg.header.step >= loads_->forces.size())
+      throw Error(link_.role() + ": STEP " + std::to_string(msg.header.step) + " but [loads] lists only " +
+                      std::to_string(loads_->forces.size()) + " forces",
+                  "set [time] steps to the number of forces");
+    TweezersOptions options;
+    options.end_fraction = loads_->end_fraction;
+    points_.clear();
+    for (auto& c : cells_) {
+      auto p = stretch_cell(c.membrane, c.mesh.vertices, {loads_->forces[msg.header.step]}, options);
+      if (!p.front().relaxation.converged)
+        throw Error(link_.role() + ": no equilibrium at " + std::to_string(p.front().force * 1e12) + " pN (residual " +
+                        std::to_string(p.front().relaxation.residual) + ")",
+                    "refine the mesh or lower the force step between loads");
+      points_.push_back(p.front());
+    }
+    link_.send(protocol::make_step_done(msg.header.step + 1, msg.header.time + msg.header.dt));
   }
 
   // VELOCITIES n: X_{n+1} = X_n + u dt (seed eq. 17).
@@ -127,6 +150,19 @@ class MembraneParticipant {
                             cross_section_area(m, c, Vec3::UnitY()), taylor_deformation(m, 1)};
       csv_[id].append(row);
       files.push_back(io::cell_metrics_path(dir, static_cast<std::int64_t>(id)).string());
+    }
+    if (loads_ && !points_.empty()) {
+      if (tweezers_csv_.empty())
+        for (std::size_t id = 0; id < cells_.size(); ++id)
+          tweezers_csv_.emplace_back(dir / ("tweezers_" + std::to_string(id) + ".csv"),
+                                     std::vector<io::CsvColumn>{{"force", "N"}, {"axial_diameter", "m"},
+                                                                {"transverse_diameter", "m"}, {"residual", "1"}});
+      for (std::size_t id = 0; id < cells_.size(); ++id) {
+        const TweezersPoint& p = points_[id];
+        const double row[] = {p.force, p.axial_diameter, p.transverse_diameter, p.relaxation.residual};
+        tweezers_csv_[id].append(row);
+        files.push_back((dir / ("tweezers_" + std::to_string(id) + ".csv")).string());
+      }
     }
     if (surfaces_) {
       if (!cell_writer_)
@@ -188,6 +224,9 @@ class MembraneParticipant {
   bool surfaces_ = false;
   std::vector<io::CsvWriter> csv_;
   std::optional<io::CellSeriesWriter> cell_writer_;
+  std::optional<TweezersLoads> loads_;        // membrane-only scenes: quasi-static loading
+  std::vector<TweezersPoint> points_;         // the last equilibrium of each cell under load
+  std::vector<io::CsvWriter> tweezers_csv_;
   struct Checkpoint {
     std::int64_t step;
     double time;  // s

@@ -80,6 +80,20 @@ MembraneScene read_membrane_scene(ConfigNode& root, const std::filesystem::path&
     c.finish();
     s.cells.push_back(std::move(cell));
   }
+  if (auto loads = root.optional_table("loads")) {
+    loads->choice("kind", {"tweezers"});
+    TweezersLoads t;
+    t.forces = loads->quantity_array("forces", dim::force, 0);
+    for (std::size_t i = 0; i < t.forces.size(); ++i)
+      if (t.forces[i] < 0) loads->fail("forces", "force " + std::to_string(i) + " is negative", "give stretching forces >= 0");
+    if (t.forces.empty()) loads->fail("forces", "no force given", "list the stretching forces, e.g. [\"0 pN\", \"30 pN\"]");
+    t.end_fraction = loads->number_or("end_fraction", t.end_fraction);
+    loads->require_range("end_fraction", t.end_fraction, 1e-3, 0.49, "the usual share is 0.02 (2 % of the nodes at each end)");
+    loads->finish();
+    s.loads = t;
+  }
+  if (s.loads && root.has("fluid"))
+    root.fail("loads", "external loads are for membrane-only scenes", "remove [loads] or the fluid sections");
   return s;
 }
 

@@ -61,6 +61,6 @@ TEST(SceneCorpus, ShippedScenesPassTheCheck) {
     if (e.path().extension() != ".toml") continue;
     const Result r = check(e.path());
     EXPECT_EQ(r.status, 0) << e.path() << "\n" << r.output;
-    EXPECT_NE(r.output.find("Re = "), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("check: ok"), std::string::npos) << r.output;
   }
 }

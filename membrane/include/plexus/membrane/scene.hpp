@@ -8,8 +8,12 @@
 //               the assumed values in generators.hpp); file: mesh = "meshes/cell.ply", scale = 1
 //               center = ["20 um", "30 um", "5 um"]; rotation = ["0 deg", "0 deg", "30 deg"]
 //               (about x, then y, then z)
+//   [loads]     membrane-only scenes: kind = "tweezers"; forces = ["0 pN", "16 pN", ...] (one
+//               per step, each relaxed quasi-statically from the previous equilibrium);
+//               end_fraction = 0.02 (share of the nodes at each end along x that carry +-F)
 #pragma once
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -24,10 +28,17 @@ struct CellSpec {
   Mesh mesh;  // placed in the domain (m)
 };
 
+// Optical-tweezers loading (tweezers.hpp): one stretching force per step.
+struct TweezersLoads {
+  std::vector<double> forces;  // N
+  double end_fraction = 0.02;
+};
+
 struct MembraneScene {
   Moduli moduli;
   std::string parameter_set;
   std::vector<CellSpec> cells;
+  std::optional<TweezersLoads> loads;  // membrane-only scenes
 };
 
 MembraneScene read_membrane_scene(ConfigNode& root, const std::filesystem::path& scene_dir);
