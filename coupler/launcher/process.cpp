@@ -37,10 +37,21 @@ void relay(Child& c, bool flush_all) {
   std::cout.flush();
 }
 
+// True when the child exited; notes stops and continues on the way.
 bool reap(Child& c) {
   int status = 0;
-  if (!c.running || waitpid(c.pid, &status, WNOHANG) != c.pid) return false;
+  if (!c.running || waitpid(c.pid, &status, WNOHANG | WUNTRACED | WCONTINUED) != c.pid) return false;
+  if (WIFSTOPPED(status) || WIFCONTINUED(status)) {
+    c.stopped = WIFSTOPPED(status);
+    if (c.stopped)
+      std::cout << "plexus: " << c.role << " was stopped by signal " << WSTOPSIG(status) << " ("
+                << "SIG" << sigabbrev_np(WSTOPSIG(status)) << ")\n";
+    else
+      std::cout << "plexus: " << c.role << " continues\n";
+    return false;
+  }
   c.running = false;
+  c.stopped = false;
   c.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   relay(c, true);
   return true;
@@ -116,6 +127,13 @@ std::vector<std::string> supervise(std::vector<Child>& children, double grace_se
     }
     if (!failed.empty() && !stopping) {
       stopping = true;
+      // TERM waits until a stopped process continues: KILL it now, it is the one at fault.
+      for (auto& c : children)
+        if (c.running && c.stopped) {
+          std::cout << "plexus: " << c.role << " is stopped and cannot exit by itself, sending KILL\n";
+          failed.insert(failed.begin(), c.role + " (stopped)");
+          kill(c.pid, SIGKILL);
+        }
       deadline = clock::now() + std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(grace_seconds));
     }
     if (stopping && clock::now() > deadline && signal_stage < 2) {

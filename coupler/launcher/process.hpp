@@ -16,7 +16,8 @@ struct Child {
   int log_fd = -1;      // role.log in the run directory
   std::string pending;  // partial line not yet printed
   bool running = false;
-  int exit_code = 0;    // exit status, or 128 + signal
+  bool stopped = false;  // stopped by a signal (SIGSTOP, SIGTSTP): it cannot exit by itself
+  int exit_code = 0;     // exit status, or 128 + signal
 };
 
 // Starts argv[0] (an executable path) with the rest as arguments.
@@ -24,7 +25,9 @@ Child spawn(const std::string& role, const std::vector<std::string>& argv, const
 
 // Relays output and reaps children until all have exited. When one exits non-zero, the
 // others get grace_seconds to exit by themselves (they are told by the coupler), then TERM,
-// then KILL. Returns the roles in the order they failed (empty: all exited 0).
+// then KILL; a child that is stopped then is killed at once, and counts as the first failure
+// (a frozen process is the likely cause of the others' faults). Returns the roles in the order
+// they failed (empty: all exited 0).
 std::vector<std::string> supervise(std::vector<Child>& children, double grace_seconds);
 
 // Directory of the running executable (siblings plexus-fluid etc. live there or in ../fluid).

@@ -14,6 +14,7 @@
 #include "plexus/fluid/scene.hpp"
 #include "plexus/io/checkpoint.hpp"
 #include "plexus/io/fluid_output.hpp"
+#include "plexus/participant/command_line.hpp"
 #include "plexus/participant/participant.hpp"
 
 namespace fs = std::filesystem;
@@ -188,15 +189,10 @@ class FluidParticipant {
 int main(int argc, char** argv) {
   CLI::App app{"plexus-fluid: lattice Boltzmann participant of plexus"};
   std::string endpoint;
-  double heartbeat = 1, connect_timeout = 30;
-  app.add_option("--connect", endpoint, "the coupler's endpoint, e.g. tcp://head:5555")->required();
-  app.add_option("--heartbeat", heartbeat, "heartbeat interval in s (a peer silent for 3 is lost)")->capture_default_str();
-  app.add_option("--connect-timeout", connect_timeout, "s to wait for the coupler's WELCOME")->capture_default_str();
+  participant::Options options;
+  participant::add_command_line(app, endpoint, options);
   CLI11_PARSE(app, argc, argv);
   return participant::run_main("fluid", [&] {
-    participant::Options options;
-    options.heartbeat = std::chrono::milliseconds(static_cast<long>(heartbeat * 1000));
-    options.connect_timeout = std::chrono::milliseconds(static_cast<long>(connect_timeout * 1000));
     participant::Participant link(endpoint, "fluid", options);
     try {
       FluidParticipant fluid(link);

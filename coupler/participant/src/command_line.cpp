@@ -1,0 +1,53 @@
+#include "plexus/participant/command_line.hpp"
+
+#include <CLI/CLI.hpp>
+
+#include "plexus/transport/curve.hpp"
+
+namespace plexus::participant {
+namespace {
+
+std::chrono::milliseconds from_seconds(double s) { return std::chrono::milliseconds(static_cast<long>(s * 1000)); }
+
+std::string read_key(const std::string& option, const std::string& path) {
+  try {
+    return transport::read_key_file(path);
+  } catch (const Error& e) {
+    throw CLI::ValidationError(option, e.message());
+  }
+}
+
+}  // namespace
+
+void add_command_line(CLI::App& app, std::string& endpoint, Options& options) {
+  app.add_option("--connect", endpoint, "the coupler's endpoint, e.g. tcp://head:5555")->required();
+  app.add_option_function<double>(
+         "--heartbeat", [&options](double s) { options.heartbeat = from_seconds(s); },
+         "heartbeat interval in s (a peer silent for 3 is lost)")
+      ->default_str(std::to_string(options.heartbeat.count() / 1000.0))
+      ->check(CLI::PositiveNumber);
+  app.add_option_function<double>(
+         "--connect-timeout", [&options](double s) { options.connect_timeout = from_seconds(s); },
+         "s to wait for the coupler's WELCOME")
+      ->default_str(std::to_string(options.connect_timeout.count() / 1000.0))
+      ->check(CLI::PositiveNumber);
+  auto* key = app.add_option_function<std::string>(
+      "--curve-key",
+      [&options](const std::string& path) {
+        if (!options.curve) options.curve.emplace();
+        options.curve->keys.secret_key = read_key("--curve-key", path);
+        options.curve->keys.public_key = read_key("--curve-key", path + ".pub");
+      },
+      "this participant's CURVE secret key file (its public key in FILE.pub)");
+  auto* server = app.add_option_function<std::string>(
+      "--server-key",
+      [&options](const std::string& path) {
+        if (!options.curve) options.curve.emplace();
+        options.curve->server_public_key = read_key("--server-key", path);
+      },
+      "the coupler's CURVE public key file (coupling.server_key + \".pub\")");
+  key->needs(server);
+  server->needs(key);
+}
+
+}  // namespace plexus::participant
