@@ -8,12 +8,14 @@
 #include "plexus/common/config.hpp"
 #include "plexus/coupler/scene.hpp"
 #include "plexus/protocol/messages.hpp"
+#include "plexus/transport/curve.hpp"
 #include "wire.hpp"
 
 namespace plexus::conform {
 namespace {
 
 using namespace std::chrono_literals;
+namespace fs = std::filesystem;
 using protocol::MessageType;
 constexpr std::uint64_t session = 0xc0ffee0ddba11;
 
@@ -211,9 +213,39 @@ std::vector<NamedCase> participant_cases() {
          bye(c, p);
          return true;
        }},
-      // Participants take CURVE keys from their deployment, not from the coupler: this case
-      // judges the coupler's ZAP allow-list (coupler mode).
-      {"curve-unknown-key-refused", [](const Target&) { return false; }},
+      // The program gets its key pair with --curve-key FILE (public key in FILE.pub) and the
+      // coupler's public key with --server-key. Given the key of another coupler, it must not
+      // get through the CURVE handshake (no HELLO arrives) and exit naming the coupler; given
+      // the right one, it runs to a clean end over the encrypted connection.
+      {"curve-unknown-key-refused",
+       [](const Target& t) {
+         const transport::CurveKeyPair coupler = transport::generate_curve_keypair();
+         const transport::CurveKeyPair other = transport::generate_curve_keypair();
+         const transport::CurveKeyPair own = transport::generate_curve_keypair();
+         const fs::path key = t.work / "participant.key";
+         transport::write_key_file(key.string(), own.secret_key, "participant secret key");
+         transport::write_key_file(key.string() + ".pub", own.public_key, "participant public key");
+         transport::write_key_file((t.work / "coupler.key.pub").string(), coupler.public_key, "coupler public key");
+         transport::write_key_file((t.work / "other.key.pub").string(), other.public_key, "another coupler's key");
+         zmq::context_t ctx;
+         RawPeer c = RawPeer::router(ctx, endpoint_of(t), session, t.role, coupler);
+         auto argv = argv_of(t, endpoint_of(t));
+         argv.insert(argv.end(), {"--curve-key", key.string(), "--connect-timeout", "3"});
+         {
+           auto wrong = argv;
+           wrong.insert(wrong.end(), {"--server-key", (t.work / "other.key.pub").string()});
+           Program p(wrong, t.work / "program.log");
+           if (auto in = c.receive(2000ms))
+             throw Fail("a HELLO came through although the program was given another coupler's public key");
+           expect_exit(p, false, 13s, "a coupler whose public key is not the one given (--connect-timeout 3)");
+           expect_output_names(p, {"coupler"});
+         }
+         argv.insert(argv.end(), {"--server-key", (t.work / "coupler.key.pub").string()});
+         Program p(argv, t.work / "program.log");
+         handshake(c, t);
+         bye(c, p);
+         return true;
+       }},
   };
 }
 

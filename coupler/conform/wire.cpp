@@ -42,9 +42,13 @@ RawPeer RawPeer::dealer(zmq::context_t& context, const std::string& endpoint, co
 }
 
 RawPeer RawPeer::router(zmq::context_t& context, const std::string& endpoint, std::uint64_t session,
-                        const std::string& participant) {
+                        const std::string& participant, const std::optional<transport::CurveKeyPair>& curve) {
   zmq::socket_t s(context, zmq::socket_type::router);
   s.set(zmq::sockopt::linger, 0);
+  if (curve) {
+    s.set(zmq::sockopt::curve_server, true);
+    s.set(zmq::sockopt::curve_secretkey, curve->secret_key);
+  }
   s.set(zmq::sockopt::heartbeat_ivl, 1000);
   s.set(zmq::sockopt::heartbeat_timeout, 3000);
   s.bind(endpoint);

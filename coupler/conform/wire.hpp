@@ -49,8 +49,9 @@ class RawPeer {
  public:
   static RawPeer dealer(zmq::context_t& context, const std::string& endpoint, const std::string& role,
                         const std::optional<transport::CurveClient>& curve = {});
+  // With `curve`, a CURVE server with that key pair (no ZAP handler: any client key is let in).
   static RawPeer router(zmq::context_t& context, const std::string& endpoint, std::uint64_t session,
-                        const std::string& participant);
+                        const std::string& participant, const std::optional<transport::CurveKeyPair>& curve = {});
   void send(const protocol::Message& m, const std::function<void(RawFrames&)>& mangle = {});
   // The next message, or nullopt after `timeout`.
   std::optional<Incoming> receive(milliseconds timeout);

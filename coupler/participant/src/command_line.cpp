@@ -13,7 +13,9 @@ std::string read_key(const std::string& option, const std::string& path) {
   try {
     return transport::read_key_file(path);
   } catch (const Error& e) {
-    throw CLI::ValidationError(option, e.message());
+    throw CLI::ValidationError(option, std::string(e.what()) +
+                                           "\n  fix: give a key file written by plexus (one Z85 key of 40 "
+                                           "characters), the public key next to the secret one as FILE.pub");
   }
 }
 

@@ -17,6 +17,16 @@ transport::DealerOptions dealer_options(const Options& o) {
   return d;
 }
 
+// The fix when the coupler is lost before WELCOME: a CURVE refusal needs other keys.
+std::string fix_for_lost_coupler(const transport::PeerLost& lost, bool curve) {
+  if (lost.cause.find("authentication") != std::string::npos)
+    return "add this participant's public key (--curve-key FILE: FILE.pub) to coupling.allowed_keys of the scene";
+  if (curve)
+    return "check that plexus-coupler is running and that --server-key is its public key (coupling.server_key + "
+           "\".pub\"): a wrong one fails the CURVE handshake";
+  return "check that plexus-coupler is running and reachable";
+}
+
 }  // namespace
 
 Participant::Participant(const std::string& endpoint, const std::string& role, Options options)
@@ -34,7 +44,7 @@ Participant::Participant(const std::string& endpoint, const std::string& role, O
     auto event = endpoint_->poll(std::min(left, std::chrono::milliseconds(200)));
     if (!event) continue;
     if (auto* lost = std::get_if<transport::PeerLost>(&*event))
-      throw Error(role + ": " + lost->describe(), "check that plexus-coupler is running and reachable");
+      throw Error(role + ": " + lost->describe(), fix_for_lost_coupler(*lost, options_.curve.has_value()));
     if (auto* rejected = std::get_if<transport::Rejected>(&*event))
       throw Error(role + ": the coupler's first message was refused: " + std::string(rejected->error.what()),
                   "the coupler and this participant speak different protocols; use matching plexus versions");

@@ -1,0 +1,82 @@
+// CURVE between the real programs: plexus-coupler with coupling.curve = true and an allow-list
+// holding the fluid's public key; a second fluid-role process with a key not on the list is
+// refused (the CURVE handshake fails, it exits naming the allow-list), the allowed fluid runs the
+// scene to a clean end.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "plexus/transport/curve.hpp"
+#include "test_coupled_support.hpp"
+
+namespace fs = std::filesystem;
+using namespace plexus;
+using namespace plexus::test;
+using namespace std::chrono_literals;
+
+namespace {
+
+void write_key_pair(const fs::path& secret, const transport::CurveKeyPair& keys) {
+  transport::write_key_file(secret.string(), keys.secret_key, "secret key");
+  transport::write_key_file(secret.string() + ".pub", keys.public_key, "public key");
+}
+
+TEST(CurveCoupledRun, AllowedFluidRunsUnknownKeyIsRefused) {
+  const fs::path dir = fresh_directory("curve-coupled");
+  write_key_pair(dir / "coupler.key", transport::generate_curve_keypair());
+  write_key_pair(dir / "fluid.key", transport::generate_curve_keypair());
+  write_key_pair(dir / "stranger.key", transport::generate_curve_keypair());
+  // Plane Poiseuille flow (configs/channel_poiseuille.toml, shortened), fluid only.
+  std::ofstream(dir / "scene.toml") << R"([scene]
+name = "curve-channel"
+[domain]
+dx = "1 um"
+size = ["16 um", "4 um", "10 um"]
+[geometry]
+shape = "box"
+[boundaries]
+x = "inlet-outlet"
+y = "periodic"
+z = "walls"
+peak_velocity = "60 um/s"
+[fluid]
+lattice = "D3Q19"
+collision = "TRT"
+density = "1025 kg/m^3"
+viscosity = "1.2 mPa*s"
+tau = 1.0
+[time]
+steps = 20
+[coupling]
+connect_timeout = "30 s"
+curve = true
+server_key = "coupler.key"
+allowed_keys = ["fluid.key.pub"]
+)";
+  const std::string endpoint = "ipc://" + (dir / "coupler.sock").string();
+  Child coupler({program("plexus-coupler").string(), "--scene", (dir / "scene.toml").string(), "--out",
+                 (dir / "run").string(), "--endpoint", endpoint},
+                dir / "coupler.log");
+  auto fluid = [&](const std::string& key) {
+    return std::vector<std::string>{program("plexus-fluid").string(), "--connect", endpoint, "--curve-key",
+                                    (dir / key).string(), "--server-key", (dir / "coupler.key.pub").string(),
+                                    "--connect-timeout", "3"};
+  };
+  const int stranger = run(fluid("stranger.key"), dir / "stranger.log", 20s);
+  const std::string stranger_log = read_text(dir / "stranger.log");
+  EXPECT_NE(stranger, -1) << stranger_log;
+  EXPECT_NE(stranger, 0) << stranger_log;
+  EXPECT_NE(stranger_log.find("authentication refused"), std::string::npos) << stranger_log;
+  EXPECT_NE(stranger_log.find("allowed_keys"), std::string::npos) << "the fix names the allow-list\n" << stranger_log;
+
+  ASSERT_EQ(run(fluid("fluid.key"), dir / "fluid.log", 30s), 0) << read_text(dir / "fluid.log");
+  EXPECT_EQ(coupler.wait(20s), 0) << read_text(dir / "coupler.log");
+  const std::string coupler_log = read_text(dir / "coupler.log");
+  const auto joined = coupler_log.find("fluid joined");
+  ASSERT_NE(joined, std::string::npos) << coupler_log;
+  EXPECT_EQ(coupler_log.find("fluid joined", joined + 1), std::string::npos) << "only the allowed fluid joins\n"
+                                                                             << coupler_log;
+  EXPECT_TRUE(fs::exists(dir / "run" / "summary.txt"));
+}
+
+}  // namespace
