@@ -102,6 +102,7 @@ std::vector<std::string> supervise(std::vector<Child>& children, double grace_se
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   std::vector<std::string> failed;
+  std::size_t causes = 0;  // leading entries of failed that caused the others
   bool stopping = false;
   clock::time_point deadline{};
   int signal_stage = 0;
@@ -115,15 +116,23 @@ std::vector<std::string> supervise(std::vector<Child>& children, double grace_se
       if (!c.running) continue;
       relay(c, false);
       if (reap(c) && c.exit_code != 0) {
-        failed.push_back(c.role);
         std::cout << "plexus: " << c.role << " exited with status " << c.exit_code << "\n";
+        // A death by a signal the launcher did not send (a kill, a crash) is a cause; the
+        // others exiting non-zero around it, even reaped before it, are the run stopping.
+        if (c.exit_code > 128 && !c.signalled)
+          failed.insert(failed.begin() + static_cast<std::ptrdiff_t>(causes++), c.role);
+        else
+          failed.push_back(c.role);
       }
     }
     if (interrupted && !stopping) {
       std::cout << "plexus: interrupted, stopping the run\n";
-      failed.push_back("launcher (interrupted)");
+      failed.insert(failed.begin() + static_cast<std::ptrdiff_t>(causes++), "launcher (interrupted)");
       for (auto& c : children)
-        if (c.running) kill(c.pid, SIGTERM);
+        if (c.running) {
+          c.signalled = true;
+          kill(c.pid, SIGTERM);
+        }
     }
     if (!failed.empty() && !stopping) {
       stopping = true;
@@ -131,7 +140,8 @@ std::vector<std::string> supervise(std::vector<Child>& children, double grace_se
       for (auto& c : children)
         if (c.running && c.stopped) {
           std::cout << "plexus: " << c.role << " is stopped and cannot exit by itself, sending KILL\n";
-          failed.insert(failed.begin(), c.role + " (stopped)");
+          failed.insert(failed.begin() + static_cast<std::ptrdiff_t>(causes++), c.role + " (stopped)");
+          c.signalled = true;
           kill(c.pid, SIGKILL);
         }
       deadline = clock::now() + std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(grace_seconds));
@@ -140,6 +150,7 @@ std::vector<std::string> supervise(std::vector<Child>& children, double grace_se
       for (auto& c : children)
         if (c.running) {
           std::cout << "plexus: " << c.role << " did not exit in time, sending " << (signal_stage ? "KILL" : "TERM") << "\n";
+          c.signalled = true;
           kill(c.pid, signal_stage ? SIGKILL : SIGTERM);
         }
       ++signal_stage;

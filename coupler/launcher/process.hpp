@@ -17,6 +17,7 @@ struct Child {
   std::string pending;  // partial line not yet printed
   bool running = false;
   bool stopped = false;  // stopped by a signal (SIGSTOP, SIGTSTP): it cannot exit by itself
+  bool signalled = false;  // the launcher sent it TERM or KILL
   int exit_code = 0;     // exit status, or 128 + signal
 };
 
@@ -25,9 +26,9 @@ Child spawn(const std::string& role, const std::vector<std::string>& argv, const
 
 // Relays output and reaps children until all have exited. When one exits non-zero, the
 // others get grace_seconds to exit by themselves (they are told by the coupler), then TERM,
-// then KILL; a child that is stopped then is killed at once, and counts as the first failure
-// (a frozen process is the likely cause of the others' faults). Returns the roles in the order
-// they failed (empty: all exited 0).
+// then KILL; a child that is stopped then is killed at once. Returns the roles that failed
+// (empty: all exited 0), causes first: a stopped child, one killed by a signal the launcher did
+// not send, an interrupt; then the others in the order they exited.
 std::vector<std::string> supervise(std::vector<Child>& children, double grace_seconds);
 
 // Directory of the running executable (siblings plexus-fluid etc. live there or in ../fluid).

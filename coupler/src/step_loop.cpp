@@ -36,7 +36,15 @@ StepLoop::StepLoop(transport::Endpoint& endpoint, LoopSettings settings)
   }
 }
 
-void StepLoop::send(const std::string& to, const protocol::Message& m) { endpoint_.send(to, m); }
+// A participant gone between two messages (killed, its socket closed before the transport
+// reports it lost) is a fault of that participant at the current step.
+void StepLoop::send(const std::string& to, const protocol::Message& m) {
+  try {
+    endpoint_.send(to, m);
+  } catch (const Error& e) {
+    throw RunFault(to, current_step_, e.what(), "see the log of " + to);
+  }
+}
 
 protocol::Message StepLoop::wait_for(const std::string& from, MessageType type, std::uint64_t step) {
   auto matches = [&](const protocol::Message& m) { return m.type() == type && m.header.step == step; };

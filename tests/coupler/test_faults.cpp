@@ -233,7 +233,7 @@ fluid = ["velocity"]
   EXPECT_EQ(step % 50, 0) << "checked every 50 steps";
   const double mach = std::stod(m[5]);
   EXPECT_GT(mach, 0.1);
-  EXPECT_NE(output.find("(first failure: fluid)"), std::string::npos) << output;
+  EXPECT_GE(fault_step(output, "coupler: run aborted: fluid"), step - 1) << output;
 
   // The last field dump, under <run>/instability/, holds the offending velocity: its largest
   // |u| / c_s in lattice units (u dt / dx) is the reported Mach number.
