@@ -61,11 +61,7 @@ class FluidParticipant {
         case MessageType::output: output(msg); break;
         case MessageType::checkpoint: checkpoint(msg); break;
         case MessageType::bye: link_.finish(); return;
-        default:
-          link_.send(protocol::make_error(
-              protocol::DecodeError(protocol::DecodeFault::unexpected_type, std::string(protocol::name(msg.type())),
-                                    "POSITIONS_FORCES, STEP, OUTPUT, CHECKPOINT or BYE", std::string(protocol::name(msg.type()))),
-              "fluid", "coupler"));
+        default: link_.refuse(msg, "POSITIONS_FORCES, STEP, OUTPUT, CHECKPOINT or BYE");
       }
     }
   }
@@ -192,16 +188,8 @@ int main(int argc, char** argv) {
   participant::Options options;
   participant::add_command_line(app, endpoint, options);
   CLI11_PARSE(app, argc, argv);
-  return participant::run_main("fluid", [&] {
-    participant::Participant link(endpoint, "fluid", options);
-    try {
-      FluidParticipant fluid(link);
-      fluid.serve();
-    } catch (const participant::Aborted&) {
-      throw;
-    } catch (const Error& e) {
-      link.abort(e.message());  // a bad scene or a failed write: the coupler names us as the origin
-      throw;
-    }
+  return participant::run_main("fluid", endpoint, options, [](participant::Participant& link) {
+    FluidParticipant fluid(link);
+    fluid.serve();
   });
 }

@@ -16,6 +16,7 @@
 #include "plexus/membrane/scene.hpp"
 #include "plexus/membrane/topology.hpp"
 #include "plexus/membrane/tweezers.hpp"
+#include "plexus/participant/command_line.hpp"
 #include "plexus/participant/participant.hpp"
 
 namespace fs = std::filesystem;
@@ -64,11 +65,7 @@ class MembraneParticipant {
         case MessageType::output: output(msg); break;
         case MessageType::checkpoint: checkpoint(msg); break;
         case MessageType::bye: link_.finish(); return;
-        default:
-          link_.send(protocol::make_error(
-              protocol::DecodeError(protocol::DecodeFault::unexpected_type, std::string(protocol::name(msg.type())),
-                                    "STEP, VELOCITIES, OUTPUT, CHECKPOINT or BYE", std::string(protocol::name(msg.type()))),
-              link_.role(), "coupler"));
+        default: link_.refuse(msg, "STEP, VELOCITIES, OUTPUT, CHECKPOINT or BYE");
       }
     }
   }
@@ -239,25 +236,12 @@ class MembraneParticipant {
 int main(int argc, char** argv) {
   CLI::App app{"plexus-membrane: membrane participant of plexus"};
   std::string endpoint, role = "membrane/0";
-  double heartbeat = 1, connect_timeout = 30;
-  app.add_option("--connect", endpoint, "the coupler's endpoint, e.g. tcp://head:5555")->required();
+  participant::Options options;
+  participant::add_command_line(app, endpoint, options);
   app.add_option("--role", role, "routing id: membrane/<index>")->capture_default_str();
-  app.add_option("--heartbeat", heartbeat, "heartbeat interval in s (a peer silent for 3 is lost)")->capture_default_str();
-  app.add_option("--connect-timeout", connect_timeout, "s to wait for the coupler's WELCOME")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
-  return participant::run_main(role, [&] {
-    participant::Options options;
-    options.heartbeat = std::chrono::milliseconds(static_cast<long>(heartbeat * 1000));
-    options.connect_timeout = std::chrono::milliseconds(static_cast<long>(connect_timeout * 1000));
-    participant::Participant link(endpoint, role, options);
-    try {
-      MembraneParticipant membrane(link);
-      membrane.serve();
-    } catch (const participant::Aborted&) {
-      throw;
-    } catch (const Error& e) {
-      link.abort(e.message());
-      throw;
-    }
+  return participant::run_main(role, endpoint, options, [](participant::Participant& link) {
+    MembraneParticipant membrane(link);
+    membrane.serve();
   });
 }

@@ -134,9 +134,24 @@ protocol::Message Participant::next() {
   }
 }
 
-int run_main(const std::string& role, const std::function<void()>& body) {
+void Participant::refuse(const protocol::Message& message, const std::string& expected) {
+  const std::string type(protocol::name(message.type()));
+  send(protocol::make_error(protocol::DecodeError(protocol::DecodeFault::unexpected_type, type, expected, type), role_,
+                            transport::coupler_role));
+}
+
+int run_main(const std::string& role, const std::string& endpoint, const Options& options,
+             const std::function<void(Participant&)>& serve) {
   try {
-    body();
+    Participant link(endpoint, role, options);
+    try {
+      serve(link);
+    } catch (const Aborted&) {
+      throw;
+    } catch (const Error& e) {
+      link.abort(e.message());  // a bad scene or a failed write: the coupler names us as the origin
+      throw;
+    }
     return 0;
   } catch (const Error& e) {
     std::cerr << role << ": error: " << e.message() << "\n";

@@ -50,6 +50,8 @@ class Participant {
   // throws Aborted on ABORT, plexus::Error when the coupler is lost.
   protocol::Message next();
   void send(const protocol::Message& message);
+  // ERROR for a valid message that has no place here ("expected" lists what would have).
+  void refuse(const protocol::Message& message, const std::string& expected);
   // Before overwriting arrays sent borrowed: waits until the transport has released them.
   void wait_released();
   // Answers the coupler's BYE (the orderly end).
@@ -69,7 +71,9 @@ class Participant {
   double waiting_seconds_ = 0;  // inside next(), waiting for the coupler
 };
 
-// main() of a participant: runs body, prints the error and returns 1 on any exception.
-int run_main(const std::string& role, const std::function<void()>& body);
+// main() of a participant: connects as `role`, runs serve(link) and returns 0; on a fault it sends
+// ABORT naming this participant (unless the coupler aborted), prints the error and returns 1.
+int run_main(const std::string& role, const std::string& endpoint, const Options& options,
+             const std::function<void(Participant&)>& serve);
 
 }  // namespace plexus::participant
