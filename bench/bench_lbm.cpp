@@ -15,6 +15,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <numbers>
 #include <vector>
 
@@ -198,10 +200,19 @@ void accuracy() {
 
 }  // namespace
 
-int main() {
-  std::printf("plexus-bench-lbm: lattice Boltzmann (AA pattern, sparse fluid cells), up to %d threads\n",
-              omp_get_max_threads());
-  throughput();
-  accuracy();
+// plexus-bench-lbm [throughput] [accuracy]: the named parts, both without arguments.
+int main(int argc, char** argv) {
+  const char* wait_policy = std::getenv("OMP_WAIT_POLICY");
+  std::printf("plexus-bench-lbm: lattice Boltzmann (AA pattern, sparse fluid cells), up to %d threads, "
+              "OMP_WAIT_POLICY=%s\n",
+              omp_get_max_threads(), wait_policy ? wait_policy : "(unset)");
+  auto wanted = [&](const char* part) {
+    if (argc == 1) return true;
+    for (int k = 1; k < argc; ++k)
+      if (std::strcmp(argv[k], part) == 0) return true;
+    return false;
+  };
+  if (wanted("throughput")) throughput();
+  if (wanted("accuracy")) accuracy();
   return 0;
 }

@@ -16,6 +16,7 @@
 // a wall link of direction i sits at (cell, opposite(i)), where the moving-wall correction
 // and the outlet copy act.
 #include <cmath>
+#include <cstring>
 #include <cstdio>
 #include <limits>
 #include <string>
@@ -23,6 +24,7 @@
 #include "plexus/common/error.hpp"
 #include "plexus/fluid/lattice.hpp"
 #include "plexus/fluid/lbm_kernels.hpp"
+#include "plexus/fluid/lbm_sweep.hpp"
 #include "plexus/fluid/solver.hpp"
 
 namespace plexus::fluid {
@@ -295,38 +297,44 @@ class LbmSolver final : public FluidSolver {
     return kernels::moments<L>(f, cell_force(cell, g));
   }
 
-  // One collide-and-stream sweep over all fluid cells (the hot loop).
+  // One collide-and-stream sweep over all fluid cells (the hot loop): blocks of
+  // kernels::lanes cells through the SIMD kernels of lbm_sweep.hpp, each block with or
+  // without forcing as a whole, the last n mod lanes cells through the per-cell kernels.
   template <bool Even>
   void sweep() {
     if (params_.collision == Collision::BGK)
-      sweep<Even, kernels::collide_bgk<L>>();
+      sweep<Even, Collision::BGK>();
     else
-      sweep<Even, kernels::collide_trt<L>>();
+      sweep<Even, Collision::TRT>();
   }
 
-  template <bool Even, void (*Collide)(double*, const kernels::Relaxation&, const double*)>
+  template <bool Even, Collision C>
   void sweep() {
+    const kernels::Streaming streaming{f_.data(), link_.data(), run_.data(), stride_, n_ / kernels::lanes};
+    const std::uint8_t* const touched = force_.is_touched.data();
+    const kernels::BlockForce force{force_.g.data(), {params_.body_force[0], params_.body_force[1], params_.body_force[2]}};
+    const bool body = has_body_force_;
+#pragma omp parallel for schedule(static) if (n_ >= parallel_threshold)
+    for (std::size_t b = 0; b < streaming.blocks; ++b) {
+      std::uint64_t any_touched;  // the lanes flags of the block at once
+      static_assert(kernels::lanes == sizeof any_touched);
+      std::memcpy(&any_touched, touched + b * kernels::lanes, sizeof any_touched);
+      if (body || any_touched != 0)
+        kernels::collide_stream_block<L, C, true, Even>(streaming, b, relax_, force);
+      else
+        kernels::collide_stream_block<L, C, false, Even>(streaming, b, relax_, force);
+    }
     double* const f = f_.data();
     const std::uint32_t* const link = link_.data();
-    const std::size_t n = n_, stride = stride_;
-#pragma omp parallel for schedule(static) if (n >= parallel_threshold)
-    for (std::size_t x = 0; x < n; ++x) {
+    const std::size_t stride = stride_;
+    for (std::size_t x = streaming.blocks * kernels::lanes; x < n_; ++x) {
       double cell[L::q], g[3];
-      if constexpr (Even) {
-        #pragma GCC unroll 27
-        for (int i = 0; i < L::q; ++i) cell[i] = f[i * stride + x];
-      } else {
-        #pragma GCC unroll 27
-        for (int i = 0; i < L::q; ++i) cell[i] = f[link[L::opposite[i] * stride + x]];
-      }
-      Collide(cell, relax_, cell_force(x, g));
-      if constexpr (Even) {
-        #pragma GCC unroll 27
-        for (int i = 0; i < L::q; ++i) f[L::opposite[i] * stride + x] = cell[i];
-      } else {
-        #pragma GCC unroll 27
-        for (int i = 0; i < L::q; ++i) f[link[i * stride + x]] = cell[i];
-      }
+      for (int i = 0; i < L::q; ++i) cell[i] = f[Even ? i * stride + x : link[L::opposite[i] * stride + x]];
+      if constexpr (C == Collision::BGK)
+        kernels::collide_bgk<L>(cell, relax_, cell_force(x, g));
+      else
+        kernels::collide_trt<L>(cell, relax_, cell_force(x, g));
+      for (int i = 0; i < L::q; ++i) f[Even ? L::opposite[i] * stride + x : link[i * stride + x]] = cell[i];
     }
   }
 
@@ -374,12 +382,26 @@ class LbmSolver final : public FluidSolver {
         if (cu != 0) wall_links_.push_back({static_cast<std::uint32_t>(bounce), -2.0 * L::w[i] * params_.rho0 * cu / cs2});
       }
     }
+    build_runs();
     if (geo_.face(Face::XMax).kind != BoundaryKind::Outlet) return;
     for (int z = 0; z < geo_.nz; ++z)
       for (int y = 0; y < geo_.ny; ++y) {
         const std::int32_t cell = dense_to_fluid_[geo_.index(geo_.nx - 1, y, z)];
         const std::int32_t donor = dense_to_fluid_[geo_.index(geo_.nx - 2, y, z)];
         if (cell >= 0 && donor >= 0) outlet_cells_.push_back({cell, donor});
+      }
+  }
+
+  // kernels::Streaming::run from the link table.
+  void build_runs() {
+    const std::size_t blocks = n_ / kernels::lanes;
+    run_.assign(blocks * L::q, kernels::no_run);
+    for (int i = 0; i < L::q; ++i)
+      for (std::size_t b = 0; b < blocks; ++b) {
+        const std::uint32_t* to = &link_[static_cast<std::size_t>(i) * stride_ + b * kernels::lanes];
+        bool consecutive = true;
+        for (int l = 1; l < kernels::lanes; ++l) consecutive = consecutive && to[l] == to[0] + l;
+        if (consecutive) run_[i * blocks + b] = to[0];
       }
   }
 
@@ -414,6 +436,7 @@ class LbmSolver final : public FluidSolver {
   std::vector<std::int64_t> fluid_to_dense_;
   std::vector<double> f_;
   std::vector<std::uint32_t> link_;
+  std::vector<std::uint32_t> run_;  // kernels::Streaming::run
   std::vector<WallLink> wall_links_;
   std::vector<OutletCell> outlet_cells_;
   ForceField force_;

@@ -5,3 +5,5 @@ plexus_test(test_lbm_flows SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_lbm_flows.cpp 
             LABEL unit TIMEOUT 120)
 plexus_test(test_lbm_conservation SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_lbm_conservation.cpp LIBS plexus::fluid
             LABEL unit TIMEOUT 120)
+plexus_test(test_lbm_sweep SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_lbm_sweep.cpp LIBS plexus::fluid
+            LABEL unit TIMEOUT 60)
