@@ -2,12 +2,19 @@
 
 #include <CLI/CLI.hpp>
 
+#include <sstream>
+
 #include "plexus/transport/curve.hpp"
 
 namespace plexus::participant {
 namespace {
 
 std::chrono::milliseconds from_seconds(double s) { return std::chrono::milliseconds(static_cast<long>(s * 1000)); }
+std::string seconds_text(std::chrono::milliseconds ms) {
+  std::ostringstream s;
+  s << ms.count() / 1000.0;
+  return s.str();
+}
 
 std::string read_key(const std::string& option, const std::string& path) {
   try {
@@ -26,12 +33,12 @@ void add_command_line(CLI::App& app, std::string& endpoint, Options& options) {
   app.add_option_function<double>(
          "--heartbeat", [&options](double s) { options.heartbeat = from_seconds(s); },
          "heartbeat interval in s (a peer silent for 3 is lost)")
-      ->default_str(std::to_string(options.heartbeat.count() / 1000.0))
+      ->default_str(seconds_text(options.heartbeat))
       ->check(CLI::PositiveNumber);
   app.add_option_function<double>(
          "--connect-timeout", [&options](double s) { options.connect_timeout = from_seconds(s); },
          "s to wait for the coupler's WELCOME")
-      ->default_str(std::to_string(options.connect_timeout.count() / 1000.0))
+      ->default_str(seconds_text(options.connect_timeout))
       ->check(CLI::PositiveNumber);
   auto* key = app.add_option_function<std::string>(
       "--curve-key",
