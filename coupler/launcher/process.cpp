@@ -74,6 +74,9 @@ Child spawn(const std::string& role, const std::vector<std::string>& argv, const
     close(fds[0]);
     close(fds[1]);
     setpgid(0, 0);  // its own group: a Ctrl-C goes to the launcher, which stops the run in order
+    // The processes share the cores: OpenMP threads that spin while their process waits for a
+    // message would take the core from the process that is computing.
+    setenv("OMP_WAIT_POLICY", "PASSIVE", 0);
     std::vector<char*> args;
     for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
     args.push_back(nullptr);

@@ -1,5 +1,5 @@
 // plexus-fluid: the lattice Boltzmann participant (docs/protocol.md).
-//   plexus-fluid --connect ipc:///path/coupler.sock
+//   plexus-fluid --connect ipc:///path/coupler.sock [--curve-key FILE --server-key FILE.pub]
 // Gets its part of the scene in WELCOME, then answers the coupler: POSITIONS_FORCES are spread
 // onto the grid (seed eq. 15), STEP collides and streams (eqs. 1-2) and sends the velocities
 // interpolated at the same positions (eq. 16), OUTPUT writes fields, CHECKPOINT the populations.

@@ -1,5 +1,5 @@
 // plexus-membrane: the membrane participant (docs/protocol.md).
-//   plexus-membrane --connect ipc:///path/coupler.sock [--role membrane/0]
+//   plexus-membrane --connect ipc:///path/coupler.sock [--role membrane/0] [--curve-key FILE --server-key FILE.pub]
 // STEP: computes the node forces F(X_n) of every cell (seed eq. 12) and sends X_n, F_n;
 // VELOCITIES: moves the nodes, X_{n+1} = X_n + u dt (eq. 17); OUTPUT: cell surfaces and the
 // per-cell metrics (the seed's cross-section area among them); CHECKPOINT: node positions.

@@ -11,11 +11,19 @@ if(TARGET plexus::transport)
 endif()
 
 # The participant side of the conformance case curve-unknown-key-refused (docs/conformance.md)
-# against plexus-fluid, which takes --curve-key and --server-key (participant::add_command_line).
+# against plexus-fluid and plexus-membrane, which take --curve-key and --server-key
+# (participant::add_command_line).
 if(TARGET plexus-conform AND TARGET plexus-fluid)
   add_test(NAME conform_fluid_curve-unknown-key-refused
            COMMAND plexus-conform participant --program $<TARGET_FILE:plexus-fluid>
                    --scene ${PROJECT_SOURCE_DIR}/configs/channel_poiseuille.toml --case curve-unknown-key-refused)
   set_tests_properties(conform_fluid_curve-unknown-key-refused PROPERTIES LABELS integration TIMEOUT 60
+                       FAIL_REGULAR_EXPRESSION "FAIL |SKIP ")
+endif()
+if(TARGET plexus-conform AND TARGET plexus-membrane)
+  add_test(NAME conform_membrane_curve-unknown-key-refused
+           COMMAND plexus-conform participant --program $<TARGET_FILE:plexus-membrane> --role membrane/0
+                   --scene ${CMAKE_CURRENT_LIST_DIR}/scenes/conform_membrane.toml --case curve-unknown-key-refused)
+  set_tests_properties(conform_membrane_curve-unknown-key-refused PROPERTIES LABELS integration TIMEOUT 60
                        FAIL_REGULAR_EXPRESSION "FAIL |SKIP ")
 endif()
