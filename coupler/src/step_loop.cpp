@@ -167,6 +167,7 @@ void StepLoop::handshake() {
       protocol::Message welcome = protocol::make_welcome(
           {settings_.session, it->second->config, "SI"}, it->second->attachments);
       if (restart_dir) welcome.map.set_text("restart", *restart_dir);
+      welcome.map.set_text("run_directory", settings_.run_directory.string());
       send(received.from, welcome);
       std::cout << "coupler: " << hello.role << " joined (" << hello.software_version << ")\n";
       waiting.erase(it);

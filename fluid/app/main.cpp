@@ -97,7 +97,7 @@ class FluidParticipant {
     solver_->force_field().clear();
     if (solver_->steps_done() % 50 == 0)
       if (auto bad = solver_->check_stability()) {
-        write_fields(series(fs::path(run_directory_.empty() ? "." : run_directory_) / "instability", false),
+        write_fields(series(fs::path(link_.run_directory()) / "instability", false),
                      msg.header.step + 1, msg.header.time + msg.header.dt);
         fail(bad->message(), bad->fix);
       }
@@ -143,8 +143,7 @@ class FluidParticipant {
   }
 
   void output(const protocol::Message& msg) {
-    run_directory_ = protocol::read_directory(msg);
-    auto files = write_fields(series(run_directory_, true), msg.header.step, msg.header.time);
+    auto files = write_fields(series(protocol::read_directory(msg), true), msg.header.step, msg.header.time);
     link_.send(protocol::make_output_done(msg.header.step, files));
   }
 
@@ -176,7 +175,6 @@ class FluidParticipant {
   std::vector<std::string> fields_;
   std::map<std::string, Points> points_;
   std::map<std::string, io::FluidSeriesWriter> writers_;
-  std::string run_directory_;
   std::optional<std::int64_t> restart_step_;  // the checkpoint's step, when restarted
 };
 

@@ -60,6 +60,7 @@ Participant::Participant(const std::string& endpoint, const std::string& role, O
     protocol::expect(msg, protocol::MessageType::welcome);
     welcome_ = protocol::read_welcome(msg);
     if (auto r = msg.map.text("restart")) restart_ = *r;
+    run_directory_ = msg.map.text("run_directory").value_or(".");
     started_ = std::chrono::steady_clock::now();
     scene_dir_ = std::filesystem::temp_directory_path() /
                  ("plexus-" + std::to_string(::getpid()) + "-" + std::to_string(welcome_.session));

@@ -43,6 +43,9 @@ class Participant {
   const std::filesystem::path& scene_dir() const { return scene_dir_; }
   // The checkpoint directory to restore from, when the coupler restarts a run.
   const std::optional<std::string>& restart_directory() const { return restart_; }
+  // The coupler's run directory (WELCOME key run_directory; "." from a coupler that does not
+  // send it): where a participant writes what it leaves behind on a fault.
+  const std::string& run_directory() const { return run_directory_; }
 
   // CONFIG: the config was accepted (derived parameters for the coupler).
   void accept(const protocol::ConfigAccepted& config);
@@ -66,6 +69,7 @@ class Participant {
   std::unique_ptr<transport::ZmqDealer> endpoint_;
   protocol::Welcome welcome_;
   std::optional<std::string> restart_;
+  std::string run_directory_;
   std::filesystem::path scene_dir_;
   std::chrono::steady_clock::time_point started_;
   double waiting_seconds_ = 0;  // inside next(), waiting for the coupler
