@@ -17,9 +17,12 @@
 // and the outlet copy act.
 #include <cmath>
 #include <cstring>
+#include <new>
 #include <cstdio>
 #include <limits>
 #include <string>
+
+#include <sys/mman.h>
 
 #include "plexus/common/error.hpp"
 #include "plexus/fluid/lattice.hpp"
@@ -50,6 +53,31 @@ std::string num(double v) {
 
 // Moving-wall bounce-back (Ladd, J. Fluid Mech. 271, 285 (1994)), with the mean density rho0:
 // f_opp(i)(x, t+1) = f*_i(x, t) - 2 w_i rho0 (c_i . u_w) / cs2, added at storage index pop.
+// Storage of the populations and the link table: aligned to 2 MiB and, on Linux, backed by
+// transparent huge pages where the system allows them (madvise mode). A sweep walks Q (odd
+// steps: 2 Q) streams, each over up to three z-planes at once: with 4 KiB pages that is more
+// pages than the first-level TLB holds. The alignment also puts every block of
+// kernels::lanes populations on one cache line.
+template <class T>
+struct HugePageAllocator {
+  using value_type = T;
+  static constexpr std::size_t alignment = std::size_t(2) << 20;
+  HugePageAllocator() = default;
+  template <class U>
+  HugePageAllocator(const HugePageAllocator<U>&) {}
+  T* allocate(std::size_t n) {
+    const std::size_t bytes = (n * sizeof(T) + alignment - 1) / alignment * alignment;
+    void* p = ::operator new(bytes, std::align_val_t{alignment});
+#ifdef MADV_HUGEPAGE
+    madvise(p, bytes, MADV_HUGEPAGE);  // advice only: without huge pages the storage still works
+#endif
+    return static_cast<T*>(p);
+  }
+  void deallocate(T* p, std::size_t) { ::operator delete(p, std::align_val_t{alignment}); }
+  template <class U>
+  bool operator==(const HugePageAllocator<U>&) const { return true; }
+};
+
 struct WallLink {
   std::uint32_t pop;
   double delta;
@@ -434,8 +462,8 @@ class LbmSolver final : public FluidSolver {
   std::size_t stride_ = 0;  // distance between the arrays of two directions, >= n_
   std::vector<std::int32_t> dense_to_fluid_;
   std::vector<std::int64_t> fluid_to_dense_;
-  std::vector<double> f_;
-  std::vector<std::uint32_t> link_;
+  std::vector<double, HugePageAllocator<double>> f_;
+  std::vector<std::uint32_t, HugePageAllocator<std::uint32_t>> link_;
   std::vector<std::uint32_t> run_;  // kernels::Streaming::run
   std::vector<WallLink> wall_links_;
   std::vector<OutletCell> outlet_cells_;

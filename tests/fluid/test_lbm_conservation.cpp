@@ -1,6 +1,7 @@
 // Conservation, flux balance, parameter checks, the instability detector and checkpoints.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <string>
@@ -47,6 +48,54 @@ TEST(LbmConservation, MassIsConservedWithClosedWalls) {
 
 // Pillars between a velocity inlet and an outlet: at steady state the flow rate through the
 // outlet plane equals the one the inlet prescribes (sum of peak * profile over the plane).
+// Couette flow between walls moving at -U (ZMin) and +U (ZMax), x and y periodic, with a
+// point-force pair placed point-symmetrically about the channel centre (x, z) = (3.5, 7.5) —
+// the forces a neutrally placed capsule exerts. The flow is odd under that point reflection:
+// u(x, y, z) = -u(7 - x, y, 15 - z) to round-off at every step and the total x momentum is
+// zero, at tau = 0.8 and 1 (a wall correction not antisymmetric between the walls, or one that
+// depends on tau through the local density, makes a neutrally placed capsule drift).
+TEST(LbmConservation, CouetteWithSymmetricForcesKeepsZeroNetMomentum) {
+  for (LatticeKind lattice : {LatticeKind::D3Q19, LatticeKind::D3Q27})
+    for (Collision collision : {Collision::BGK, Collision::TRT})
+      for (double tau : {0.8, 1.0}) {
+        SCOPED_TRACE(::testing::Message() << (lattice == LatticeKind::D3Q19 ? "D3Q19" : "D3Q27")
+                                        << (collision == Collision::BGK ? " BGK" : " TRT") << " tau " << tau);
+        const int nx = 8, ny = 4, nz = 16;
+        const double u_wall = 0.02;
+        Geometry geo = box(nx, ny, nz);
+        periodic(geo, 0);
+        periodic(geo, 1);
+        geo.face(Face::ZMin).kind = geo.face(Face::ZMax).kind = BoundaryKind::MovingWall;
+        geo.face(Face::ZMin).wall_velocity = {-u_wall, 0, 0};
+        geo.face(Face::ZMax).wall_velocity = {u_wall, 0, 0};
+        FluidParams p;
+        p.lattice = lattice;
+        p.collision = collision;
+        p.tau = tau;
+        auto s = make_solver(geo, p);
+        const std::int32_t a = s->fluid_index()[geo.index(3, 2, 6)], b = s->fluid_index()[geo.index(4, 2, 9)];
+        for (int t = 0; t < 300; ++t) {
+          s->force_field().add(a, 1e-4, 0, 2e-5);
+          s->force_field().add(b, -1e-4, 0, -2e-5);
+          s->step();
+          s->force_field().clear();
+        }
+        const std::vector<double> u = s->velocity_field(), rho = s->density_field();
+        double defect = 0, u_max = 0, momentum = 0;
+        for (int z = 0; z < nz; ++z)
+          for (int y = 0; y < ny; ++y)
+            for (int x = 0; x < nx; ++x) {
+              const std::size_t k = geo.index(x, y, z), m = geo.index(nx - 1 - x, y, nz - 1 - z);
+              for (int c : {0, 2}) defect = std::max(defect, std::abs(u[3 * k + c] + u[3 * m + c]));
+              u_max = std::max(u_max, std::abs(u[3 * k]));
+              momentum += rho[k] * u[3 * k];
+            }
+        EXPECT_GT(u_max, 0.5 * u_wall);  // the shear has reached the walls' layers
+        EXPECT_LT(defect, 1e-14);
+        EXPECT_LT(std::abs(momentum), 1e-13);
+      }
+}
+
 TEST(LbmConservation, InletFlowRateEqualsOutletFlowRateAtSteadyState) {
   const int nx = 40, ny = 16;
   Geometry geo = box(nx, ny, 1);

@@ -110,6 +110,17 @@ struct Streaming {
   std::size_t stride, blocks;
 };
 
+// The lanes targets of a block that are not one run: element by element through the link
+// table, kept out of line so that the vector path of the block stays compact.
+[[gnu::noinline, gnu::cold]] inline void gather(const double* f, const std::uint32_t* from, Lanes& v) {
+  double gathered[lanes];
+  for (int l = 0; l < lanes; ++l) gathered[l] = f[from[l]];
+  __builtin_memcpy(&v, gathered, sizeof(Lanes));
+}
+[[gnu::noinline, gnu::cold]] inline void scatter(double* f, const std::uint32_t* to, const Lanes& v) {
+  for (int l = 0; l < lanes; ++l) f[to[l]] = v[l];
+}
+
 // One block b of `lanes` cells (cells b * lanes .. b * lanes + lanes - 1, all fluid).
 // Flattened: every lambda and kernel inlined, so the populations stay in vector registers.
 template <class L, Collision C, bool Forced, bool Even>
@@ -120,13 +131,10 @@ template <class L, Collision C, bool Forced, bool Even>
     constexpr int o = L::opposite[i];
     if constexpr (Even) {
       __builtin_memcpy(&p[i], s.f + i * s.stride + x0, sizeof(Lanes));
-    } else if (const std::uint32_t run = s.run[o * s.blocks + b]; run != no_run) {
+    } else if (const std::uint32_t run = s.run[o * s.blocks + b]; run != no_run) [[likely]] {
       __builtin_memcpy(&p[i], s.f + run, sizeof(Lanes));
     } else {
-      const std::uint32_t* from = s.link + o * s.stride + x0;
-      double gathered[lanes];
-      for (int l = 0; l < lanes; ++l) gathered[l] = s.f[from[l]];
-      __builtin_memcpy(&p[i], gathered, sizeof(Lanes));
+      gather(s.f, s.link + o * s.stride + x0, p[i]);
     }
   });
   Lanes g[3] = {};
@@ -137,11 +145,10 @@ template <class L, Collision C, bool Forced, bool Even>
   for_each_velocity<L::q>([&](auto i) {
     if constexpr (Even) {
       __builtin_memcpy(s.f + L::opposite[i] * s.stride + x0, &p[i], sizeof(Lanes));
-    } else if (const std::uint32_t run = s.run[i * s.blocks + b]; run != no_run) {
+    } else if (const std::uint32_t run = s.run[i * s.blocks + b]; run != no_run) [[likely]] {
       __builtin_memcpy(s.f + run, &p[i], sizeof(Lanes));
     } else {
-      const std::uint32_t* to = s.link + i * s.stride + x0;
-      for (int l = 0; l < lanes; ++l) s.f[to[l]] = p[i][l];
+      scatter(s.f, s.link + i * s.stride + x0, p[i]);
     }
   });
 }
