@@ -195,7 +195,9 @@ void StepLoop::step(std::uint64_t n, double t) {
   current_step_ = n;
   // 1. membranes: F(X_n) and X_n (in a membrane-only scene: relax under the n-th load)
   for (const auto& m : membranes_) send(m, protocol::make_step(n, t, dt_));
-  std::vector<protocol::Message> nodes;
+  // The arrays forwarded below are borrowed from these received messages: they must live until
+  // the step's final wait_released().
+  std::vector<protocol::Message> nodes, velocities;
   if (fluid_) {
     for (const auto& m : membranes_) nodes.push_back(wait_for(m, MessageType::positions_forces, n));
     // 2. fluid: spread, collide and stream, interpolate
@@ -205,15 +207,13 @@ void StepLoop::step(std::uint64_t n, double t) {
     }
     send("fluid", protocol::make_step(n, t, dt_));
     for (std::size_t i = 0; i < membranes_.size(); ++i) {
-      protocol::Message v = wait_for("fluid", MessageType::velocities, n);
-      const auto d = protocol::read_node_data(v);
+      velocities.push_back(wait_for("fluid", MessageType::velocities, n));
+      const auto d = protocol::read_node_data(velocities.back());
       if (d.origin != membranes_[i])
         throw RunFault("fluid", n, "sent VELOCITIES for '" + d.origin + "' where those of " + membranes_[i] + " were due",
                        "answer one VELOCITIES per POSITIONS_FORCES, in the order received");
       // 3. membranes: X_{n+1} = X_n + u dt
       send(membranes_[i], protocol::make_velocities(n, t, dt_, d.velocities));
-      if (!endpoint_.wait_released(settings_.step_timeout))
-        throw RunFault(membranes_[i], n, "did not take its VELOCITIES", "see its log");
     }
     summary_.compute_seconds["fluid"] =
         wait_for("fluid", MessageType::step_done, n + 1).map.real("compute_s").value_or(0);
@@ -221,7 +221,8 @@ void StepLoop::step(std::uint64_t n, double t) {
   for (const auto& m : membranes_)
     summary_.compute_seconds[m] = wait_for(m, MessageType::step_done, n + 1).map.real("compute_s").value_or(0);
   if (!endpoint_.wait_released(settings_.step_timeout))
-    throw RunFault("fluid", n, "did not take its POSITIONS_FORCES", "see its log");
+    throw RunFault("coupler", n, "the transport did not send the forwarded arrays within the step timeout",
+                   "a participant stopped reading; see the participants' logs");
 }
 
 void StepLoop::output(std::uint64_t n, double t) {
