@@ -429,7 +429,7 @@ class LbmSolver final : public FluidSolver {
         const std::uint32_t* to = &link_[static_cast<std::size_t>(i) * stride_ + b * kernels::lanes];
         bool consecutive = true;
         for (int l = 1; l < kernels::lanes; ++l) consecutive = consecutive && to[l] == to[0] + l;
-        if (consecutive) run_[i * blocks + b] = to[0];
+        if (consecutive) run_[b * L::q + i] = to[0];
       }
   }
 
@@ -464,7 +464,7 @@ class LbmSolver final : public FluidSolver {
   std::vector<std::int64_t> fluid_to_dense_;
   std::vector<double, HugePageAllocator<double>> f_;
   std::vector<std::uint32_t, HugePageAllocator<std::uint32_t>> link_;
-  std::vector<std::uint32_t> run_;  // kernels::Streaming::run
+  std::vector<std::uint32_t, HugePageAllocator<std::uint32_t>> run_;  // kernels::Streaming::run
   std::vector<WallLink> wall_links_;
   std::vector<OutletCell> outlet_cells_;
   ForceField force_;

@@ -49,15 +49,17 @@ State<L> random_state(std::size_t blocks, std::mt19937& rng) {
   for (int i = 1; i < L::q; ++i) {
     const int o = L::opposite[i];
     if (o < i) continue;
-    // Block-wise: a shifted run (consecutive targets) or a shuffled block, then the blocks permuted.
+    // Block-wise: runs of consecutive targets shifted by 1 or 2 cells (misaligned, as the
+    // neighbours of a fluid row), or aligned blocks, every other one shuffled, permuted.
+    const int shift = i % 3;
     std::vector<std::uint32_t> target(s.n), block_order(blocks);
     std::iota(block_order.begin(), block_order.end(), 0u);
-    std::shuffle(block_order.begin(), block_order.end(), rng);
+    if (shift == 0) std::shuffle(block_order.begin(), block_order.end(), rng);
     for (std::size_t b = 0; b < blocks; ++b) {
       std::vector<std::uint32_t> lane(lanes);
       std::iota(lane.begin(), lane.end(), 0u);
-      if (b % 2) std::shuffle(lane.begin(), lane.end(), rng);
-      for (int l = 0; l < lanes; ++l) target[b * lanes + l] = block_order[b] * lanes + lane[l];
+      if (b % 2 && shift == 0) std::shuffle(lane.begin(), lane.end(), rng);
+      for (int l = 0; l < lanes; ++l) target[b * lanes + l] = (block_order[b] * lanes + lane[l] + shift) % s.n;
     }
     for (std::size_t x = 0; x < s.n; ++x) {
       s.link[i * s.stride + x] = static_cast<std::uint32_t>(i * s.stride + target[x]);
@@ -70,7 +72,7 @@ State<L> random_state(std::size_t blocks, std::mt19937& rng) {
       const std::uint32_t* to = &s.link[i * s.stride + b * lanes];
       bool consecutive = true;
       for (int l = 1; l < lanes; ++l) consecutive = consecutive && to[l] == to[0] + l;
-      if (consecutive) s.run[i * blocks + b] = to[0];
+      if (consecutive) s.run[b * L::q + i] = to[0];
     }
   return s;
 }
@@ -78,6 +80,9 @@ State<L> random_state(std::size_t blocks, std::mt19937& rng) {
 template <class L, Collision C, bool Forced, bool Even>
 void expect_sweep_matches_reference(std::mt19937& rng) {
   State<L> s = random_state<L>(24, rng);
+  const std::size_t runs = std::count_if(s.run.begin(), s.run.end(), [](std::uint32_t r) { return r != kernels::no_run; });
+  ASSERT_GT(runs, s.run.size() / 4);  // odd steps take both paths: vector runs
+  ASSERT_LT(runs, s.run.size());      // and element-wise gathers
   const kernels::Relaxation r = kernels::relaxation(0.73, 3.0 / 16.0);
   const kernels::BlockForce force{s.g.data(), {2e-4, -1e-4, 3e-4}};
 

@@ -98,15 +98,15 @@ inline void collide_block(Lanes (&f)[L::q], const Relaxation& r, const Lanes* g)
 
 // The odd step streams through the link table; where the lanes targets of a block and
 // direction are consecutive storage slots (a fluid run along x, the common case) that block
-// moves them with one vector load or store instead of a gather or scatter. run[i * blocks + b]
+// moves them with one vector load or store instead of a gather or scatter. run[b * Q + i]
 // is the storage index of lane 0's slot in that case, else no_run: the run table costs Q 4
-// bytes per block of lanes cells instead of per cell.
+// bytes per block of lanes cells instead of per cell, block after block in one stream.
 inline constexpr std::uint32_t no_run = 0xffffffffu;
 
 struct Streaming {
   double* __restrict f;                    // populations, f[i * stride + cell]
   const std::uint32_t* __restrict link;    // link[i * stride + cell], see lbm_solver.cpp
-  const std::uint32_t* __restrict run;     // run[i * blocks + b], or no_run
+  const std::uint32_t* __restrict run;     // run[b * Q + i], or no_run
   std::size_t stride, blocks;
 };
 
@@ -131,7 +131,7 @@ template <class L, Collision C, bool Forced, bool Even>
     constexpr int o = L::opposite[i];
     if constexpr (Even) {
       __builtin_memcpy(&p[i], s.f + i * s.stride + x0, sizeof(Lanes));
-    } else if (const std::uint32_t run = s.run[o * s.blocks + b]; run != no_run) [[likely]] {
+    } else if (const std::uint32_t run = s.run[b * L::q + o]; run != no_run) [[likely]] {
       __builtin_memcpy(&p[i], s.f + run, sizeof(Lanes));
     } else {
       gather(s.f, s.link + o * s.stride + x0, p[i]);
@@ -145,7 +145,7 @@ template <class L, Collision C, bool Forced, bool Even>
   for_each_velocity<L::q>([&](auto i) {
     if constexpr (Even) {
       __builtin_memcpy(s.f + L::opposite[i] * s.stride + x0, &p[i], sizeof(Lanes));
-    } else if (const std::uint32_t run = s.run[i * s.blocks + b]; run != no_run) [[likely]] {
+    } else if (const std::uint32_t run = s.run[b * L::q + i]; run != no_run) [[likely]] {
       __builtin_memcpy(s.f + run, &p[i], sizeof(Lanes));
     } else {
       scatter(s.f, s.link + i * s.stride + x0, p[i]);
