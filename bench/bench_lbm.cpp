@@ -8,7 +8,8 @@
 //    populations only; odd steps also read Q 4 bytes of link table).
 // 3. Accuracy: force-driven plane Poiseuille and square duct, L2 error against the analytic
 //    solutions (validation-data.md §5) and the seconds to reach steady state.
-// Medians of several repetitions. Not a test: run it with bench/run_all.sh.
+// Best and median of several repetitions, the triad measured next to each case. Not a test:
+// run it with bench/run_all.sh, or `plexus-bench-lbm throughput` / `accuracy` for one part.
 #include <omp.h>
 
 #include <algorithm>
@@ -30,13 +31,17 @@ using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-double median(std::vector<double> v) {
+struct Rate {
+  double best, median;
+};
+
+Rate best_and_median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
+  return {v.back(), v[v.size() / 2]};
 }
 
 // Triad bandwidth in bytes/s with the current thread count.
-double triad_bandwidth(int repetitions) {
+Rate triad_bandwidth(int repetitions) {
   const std::size_t n = std::size_t(1) << 25;  // 3 x 256 MiB, far beyond the caches
   std::vector<double> a(n), b(n, 1.0), c(n, 2.0);
 #pragma omp parallel for schedule(static)
@@ -49,7 +54,7 @@ double triad_bandwidth(int repetitions) {
     rates.push_back(32.0 * n / seconds_since(t0));
   }
   if (a[n / 2] != 7.0) std::printf("triad result wrong\n");
-  return median(rates);
+  return best_and_median(rates);
 }
 
 Geometry dense_box(int n) {
@@ -77,7 +82,7 @@ Geometry pillar_box(int n) {
   return g;
 }
 
-double mlups(const Geometry& geo, LatticeKind lattice, Collision collision, int repetitions) {
+Rate mlups(const Geometry& geo, LatticeKind lattice, Collision collision, int repetitions) {
   FluidParams p;
   p.lattice = lattice;
   p.collision = collision;
@@ -92,7 +97,7 @@ double mlups(const Geometry& geo, LatticeKind lattice, Collision collision, int 
     for (int t = 0; t < steps; ++t) s->step();
     rates.push_back(double(s->fluid_cells()) * steps / seconds_since(t0) / 1e6);
   }
-  return median(rates);
+  return best_and_median(rates);
 }
 
 const char* name(LatticeKind l) { return l == LatticeKind::D3Q19 ? "D3Q19" : "D3Q27"; }
@@ -100,22 +105,26 @@ const char* name(Collision c) { return c == Collision::BGK ? "BGK" : "TRT"; }
 int q(LatticeKind l) { return l == LatticeKind::D3Q19 ? 19 : 27; }
 
 void throughput() {
-  const int n = 64, repetitions = 5;
+  const int n = 64, repetitions = 7;
   const Geometry dense = dense_box(n), pillars = pillar_box(n);
-  std::printf("\n== Throughput: %d^3 box, tau 0.8, median of %d x 10 steps ==\n", n, repetitions);
+  std::printf("\n== Throughput: %d^3 box, tau 0.8, body force (every cell forced), %d x 10 steps ==\n", n,
+              repetitions);
   std::printf("pillar box: %.1f %% solid\n", 100 * (1 - pillars.fluid_fraction()));
-  std::printf("%-7s %-5s %-4s %-8s %10s %10s %10s %9s\n", "threads", "lat", "coll", "geometry", "triad GB/s",
-              "MLUPS", "roof MLUPS", "fraction");
+  std::printf("roofline = triad median / (2 Q 8 B); fraction = MLUPS median / roofline\n");
+  std::printf("%-7s %-5s %-4s %-8s %11s %11s %10s %10s %10s %9s\n", "threads", "lat", "coll", "geometry",
+              "triad best", "triad med", "MLUPS best", "MLUPS med", "roof MLUPS", "fraction");
   for (int threads : {1, 2}) {
     omp_set_num_threads(threads);
-    const double bandwidth = triad_bandwidth(repetitions);
     for (LatticeKind lattice : {LatticeKind::D3Q27, LatticeKind::D3Q19})
       for (Collision collision : {Collision::BGK, Collision::TRT})
         for (const Geometry* geo : {&dense, &pillars}) {
-          const double rate = mlups(*geo, lattice, collision, repetitions);
-          const double roof = bandwidth / (2.0 * q(lattice) * 8) / 1e6;
-          std::printf("%-7d %-5s %-4s %-8s %10.2f %10.2f %10.2f %9.2f\n", threads, name(lattice), name(collision),
-                      geo == &dense ? "dense" : "pillars", bandwidth / 1e9, rate, roof, rate / roof);
+          // The bandwidth next to each measurement: the machine's load changes within a run.
+          const Rate bandwidth = triad_bandwidth(repetitions);
+          const Rate rate = mlups(*geo, lattice, collision, repetitions);
+          const double roof = bandwidth.median / (2.0 * q(lattice) * 8) / 1e6;
+          std::printf("%-7d %-5s %-4s %-8s %11.2f %11.2f %10.2f %10.2f %10.2f %9.2f\n", threads, name(lattice),
+                      name(collision), geo == &dense ? "dense" : "pillars", bandwidth.best / 1e9,
+                      bandwidth.median / 1e9, rate.best, rate.median, roof, rate.median / roof);
         }
   }
 }
