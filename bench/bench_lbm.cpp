@@ -11,6 +11,7 @@
 // Best and median of several repetitions, the triad measured next to each case. Not a test:
 // run it with bench/run_all.sh, or `plexus-bench-lbm throughput` / `accuracy` for one part.
 #include <omp.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -40,9 +41,17 @@ Rate best_and_median(std::vector<double> v) {
   return {v.back(), v[v.size() / 2]};
 }
 
-// Triad bandwidth in bytes/s with the current thread count.
+// The last-level cache of this machine (this VM reports a 512 MiB L3): working sets must exceed
+// it several times to measure the memory, not the cache.
+std::size_t llc_bytes() {
+  const long s = sysconf(_SC_LEVEL3_CACHE_SIZE);
+  return s > 0 ? static_cast<std::size_t>(s) : std::size_t(32) << 20;
+}
+
+// Triad bandwidth in bytes/s with the current thread count; the three arrays together are at
+// least 4 times the last-level cache (and at least 3 x 256 MiB).
 Rate triad_bandwidth(int repetitions) {
-  const std::size_t n = std::size_t(1) << 25;  // 3 x 256 MiB, far beyond the caches
+  const std::size_t n = std::max(std::size_t(1) << 25, 4 * llc_bytes() / 24);
   std::vector<double> a(n), b(n, 1.0), c(n, 2.0);
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < n; ++k) a[k] = 0.0;  // first touch by the threads that use it
@@ -104,15 +113,25 @@ const char* name(LatticeKind l) { return l == LatticeKind::D3Q19 ? "D3Q19" : "D3
 const char* name(Collision c) { return c == Collision::BGK ? "BGK" : "TRT"; }
 int q(LatticeKind l) { return l == LatticeKind::D3Q19 ? 19 : 27; }
 
-void throughput() {
-  const int n = 64, repetitions = 7;
+// The box edge whose D3Q27 state (Q (8 + 4) bytes per cell: populations and link table) is twice
+// the last-level cache, rounded up to a multiple of 8: the lattice streams from memory, as the
+// triad does. n = 64 (56 MiB) instead measures the kernels in cache.
+int out_of_cache_edge() {
+  const double cells = 2.0 * double(llc_bytes()) / (27 * 12);
+  return 8 * static_cast<int>(std::ceil(std::cbrt(cells) / 8));
+}
+
+void throughput(int n) {
+  const int repetitions = 7;
   const Geometry dense = dense_box(n), pillars = pillar_box(n);
-  std::printf("\n== Throughput: %d^3 box, tau 0.8, body force (every cell forced), %d x 10 steps ==\n", n,
-              repetitions);
+  std::printf("\n== Throughput: %d^3 box (D3Q27 state %.0f MiB, last-level cache %.0f MiB), tau 0.8, body force "
+              "(every cell forced), %d x 10 steps ==\n",
+              n, double(n) * n * n * 27 * 12 / (1 << 20), double(llc_bytes()) / (1 << 20), repetitions);
+  std::printf("ms/step: wall time of one step of the whole box (the pillar box updates only its fluid cells)\n");
   std::printf("pillar box: %.1f %% solid\n", 100 * (1 - pillars.fluid_fraction()));
   std::printf("roofline = triad median / (2 Q 8 B); fraction = MLUPS median / roofline\n");
-  std::printf("%-7s %-5s %-4s %-8s %11s %11s %10s %10s %10s %9s\n", "threads", "lat", "coll", "geometry",
-              "triad best", "triad med", "MLUPS best", "MLUPS med", "roof MLUPS", "fraction");
+  std::printf("%-7s %-5s %-4s %-8s %11s %11s %10s %10s %10s %9s %8s\n", "threads", "lat", "coll", "geometry",
+              "triad best", "triad med", "MLUPS best", "MLUPS med", "roof MLUPS", "fraction", "ms/step");
   for (int threads : {1, 2}) {
     omp_set_num_threads(threads);
     for (LatticeKind lattice : {LatticeKind::D3Q27, LatticeKind::D3Q19})
@@ -122,9 +141,10 @@ void throughput() {
           const Rate bandwidth = triad_bandwidth(repetitions);
           const Rate rate = mlups(*geo, lattice, collision, repetitions);
           const double roof = bandwidth.median / (2.0 * q(lattice) * 8) / 1e6;
-          std::printf("%-7d %-5s %-4s %-8s %11.2f %11.2f %10.2f %10.2f %10.2f %9.2f\n", threads, name(lattice),
+          const double ms = 1e3 * double(geo->fluid_count()) / (rate.median * 1e6);
+          std::printf("%-7d %-5s %-4s %-8s %11.2f %11.2f %10.2f %10.2f %10.2f %9.2f %8.2f\n", threads, name(lattice),
                       name(collision), geo == &dense ? "dense" : "pillars", bandwidth.best / 1e9,
-                      bandwidth.median / 1e9, rate.best, rate.median, roof, rate.median / roof);
+                      bandwidth.median / 1e9, rate.best, rate.median, roof, rate.median / roof, ms);
         }
   }
 }
@@ -209,7 +229,8 @@ void accuracy() {
 
 }  // namespace
 
-// plexus-bench-lbm [throughput] [accuracy]: the named parts, both without arguments.
+// plexus-bench-lbm [throughput] [throughput-cache] [accuracy]: the named parts; without arguments
+// throughput (a box beyond the last-level cache) and accuracy. throughput-cache: the 64^3 box.
 int main(int argc, char** argv) {
   const char* wait_policy = std::getenv("OMP_WAIT_POLICY");
   std::printf("plexus-bench-lbm: lattice Boltzmann (AA pattern, sparse fluid cells), up to %d threads, "
@@ -221,7 +242,8 @@ int main(int argc, char** argv) {
       if (std::strcmp(argv[k], part) == 0) return true;
     return false;
   };
-  if (wanted("throughput")) throughput();
+  if (wanted("throughput")) throughput(out_of_cache_edge());
+  if (argc > 1 && wanted("throughput-cache")) throughput(64);
   if (wanted("accuracy")) accuracy();
   return 0;
 }
