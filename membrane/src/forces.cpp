@@ -1,10 +1,8 @@
 // The reference state and the total membrane force (seed eq. 12).
-#include "plexus/membrane/forces.hpp"
-
+#include <cmath>
 #include <string>
 
-#include <Eigen/Geometry>
-
+#include "element_forces.hpp"
 #include "plexus/common/error.hpp"
 
 namespace plexus::membrane {
@@ -25,7 +23,7 @@ TriangleReference triangle_reference(const Mesh& mesh, int index) {
   const Vec3 e2 = mesh.vertices.col(v[2]) - mesh.vertices.col(v[0]);
   const double a = e1.dot(e1), b = e1.dot(e2), c = e2.dot(e2);
   const double det = a * c - b * b;  // (2 A0)^2
-  const double area = 0.5 * e1.cross(e2).norm();
+  const double area = 0.5 * std::sqrt(det);  // as the area terms measure A_t
   if (!(area > 1e-12 * (a + c))) {
     throw Error("reference triangle " + std::to_string(index) + " (nodes " + std::to_string(v[0]) + ", " +
                     std::to_string(v[1]) + ", " + std::to_string(v[2]) + ") has zero area",
@@ -121,15 +119,42 @@ MembraneEnergy membrane_energy(const Membrane& membrane, const Positions& x) {
   return e;
 }
 
+// The fused evaluation: a light pass for the totals V and A (only if the volume or global-area
+// term is on), one pass over the triangles for shear, local and global area and volume together,
+// one pass over the hinges for bending.
 MembraneEnergy membrane_forces(const Membrane& membrane, const Positions& x, Positions& forces) {
   check_positions(membrane, x);
   if (forces.cols() != x.cols()) forces.resize(3, x.cols());
   forces.setZero();
   const Moduli& m = membrane.moduli;
+  const ReferenceState& ref = membrane.reference;
+  const bool area = m.local_area > 0 || m.global_area > 0, volume = m.volume > 0;
   MembraneEnergy e;
-  e.shear = add_shear_forces(membrane, x, forces);
-  if (m.volume > 0) e.volume = add_volume_forces(membrane, x, forces);
-  if (m.local_area > 0 || m.global_area > 0) add_area_forces(membrane, x, forces, e);
+  detail::TriangleCoefficients k;
+  if (volume || m.global_area > 0) {
+    const detail::SurfaceTotals totals = detail::surface_totals(membrane, x.data());
+    const double volume_strain = (totals.volume - ref.volume) / ref.volume, da = totals.area - ref.area;
+    e.volume = 0.5 * m.volume * ref.area * volume_strain * volume_strain;
+    e.global_area = 0.5 * m.global_area * da * da / ref.area;
+    k.volume = m.volume * ref.area * volume_strain / ref.volume / 6;
+    k.global_area = m.global_area * da / ref.area;
+    k.origin = x.col(0);
+  }
+  k.local_area = m.local_area;
+  detail::TriangleEnergies t;
+  const double* xp = x.data();
+  double* fp = forces.data();
+  if (area && volume) {
+    detail::add_triangle_forces<true, true, true>(membrane, xp, fp, k, t);
+  } else if (area) {
+    detail::add_triangle_forces<true, true, false>(membrane, xp, fp, k, t);
+  } else if (volume) {
+    detail::add_triangle_forces<true, false, true>(membrane, xp, fp, k, t);
+  } else {
+    detail::add_triangle_forces<true, false, false>(membrane, xp, fp, k, t);
+  }
+  e.shear = t.shear;
+  e.local_area = 0.5 * m.local_area * t.local_area_sum;
   if (m.bending > 0) e.bending = add_bending_forces(membrane, x, forces);
   return e;
 }
