@@ -101,8 +101,10 @@ int main(int argc, char** argv) {
       const coupler::LoopSummary s = loop->run();
       std::ostringstream summary;
       summary << "steps " << s.first_step << " to " << s.last_step << ", dt " << s.dt << " s, t = " << s.time
-              << " s, wall " << s.wall_seconds << " s, coupler waiting " << s.wait_seconds << " s\n";
-      for (const auto& [role, c] : s.compute_seconds) summary << role << " computing " << c << " s\n";
+              << " s, wall " << s.wall_seconds << " s, coupler waiting " << s.wait_seconds << " s, transferring "
+              << s.transfer_seconds << " s\n";
+      for (const auto& [role, c] : s.compute_seconds)
+        summary << role << " computing " << c << " s, waiting " << s.wall_seconds - c << " s\n";
       io::write_file_atomically(settings.run_directory / "summary.txt", summary.str());
       std::cout << "coupler: " << summary.str() << std::flush;
       return 0;

@@ -39,8 +39,10 @@ StepLoop::StepLoop(transport::Endpoint& endpoint, LoopSettings settings)
 // A participant gone between two messages (killed, its socket closed before the transport
 // reports it lost) is a fault of that participant at the current step.
 void StepLoop::send(const std::string& to, const protocol::Message& m) {
+  const auto t0 = clock_type::now();
   try {
     endpoint_.send(to, m);
+    summary_.transfer_seconds += std::chrono::duration<double>(clock_type::now() - t0).count();
   } catch (const Error& e) {
     throw RunFault(to, current_step_, e.what(), "see the log of " + to);
   }
@@ -220,7 +222,10 @@ void StepLoop::step(std::uint64_t n, double t) {
   }
   for (const auto& m : membranes_)
     summary_.compute_seconds[m] = wait_for(m, MessageType::step_done, n + 1).map.real("compute_s").value_or(0);
-  if (!endpoint_.wait_released(settings_.step_timeout))
+  const auto t0 = clock_type::now();
+  const bool released = endpoint_.wait_released(settings_.step_timeout);
+  summary_.transfer_seconds += std::chrono::duration<double>(clock_type::now() - t0).count();
+  if (!released)
     throw RunFault("coupler", n, "the transport did not send the forwarded arrays within the step timeout",
                    "a participant stopped reading; see the participants' logs");
 }
@@ -256,14 +261,17 @@ void StepLoop::progress(std::uint64_t n, std::uint64_t last, double t, bool fina
   const double done = static_cast<double>(n - first_step_), total = static_cast<double>(last - first_step_);
   const double rate = wall > 0 ? done / wall : 0;
   char line[512];
-  int k = std::snprintf(line, sizeof line, "%s step %llu/%llu (%.0f %%), t = %.4g s, %.1f steps/s, %s %.0f s; coupler waits %.0f %%",
+  int k = std::snprintf(line, sizeof line,
+                        "%s step %llu/%llu (%.0f %%), t = %.4g s, %.1f steps/s, %s %.0f s; coupler waits %.0f %%, "
+                        "transfers %.1f %%",
                         final ? "done:" : "progress:", static_cast<unsigned long long>(n),
                         static_cast<unsigned long long>(last), total > 0 ? 100.0 * done / total : 100.0, t, rate,
                         final ? "wall" : "ETA", final ? wall : (rate > 0 ? (total - done) / rate : 0.0),
-                        wall > 0 ? 100.0 * summary_.wait_seconds / wall : 0.0);
+                        wall > 0 ? 100.0 * summary_.wait_seconds / wall : 0.0,
+                        wall > 0 ? 100.0 * summary_.transfer_seconds / wall : 0.0);
   for (const auto& [role, s] : summary_.compute_seconds)
-    k += std::snprintf(line + k, sizeof line - static_cast<std::size_t>(k), ", %s computes %.0f %%", role.c_str(),
-                       wall > 0 ? 100.0 * s / wall : 0.0);
+    k += std::snprintf(line + k, sizeof line - static_cast<std::size_t>(k), ", %s computes %.0f %% (waits %.0f %%)",
+                       role.c_str(), wall > 0 ? 100.0 * s / wall : 0.0, wall > 0 ? 100.0 * (1 - s / wall) : 0.0);
   std::cout << "coupler: " << line << std::endl;
 }
 

@@ -61,6 +61,7 @@ struct LoopSummary {
   std::uint64_t first_step = 0, last_step = 0;
   double dt = 0, time = 0;
   double wall_seconds = 0, wait_seconds = 0;  // total, and spent waiting for participants
+  double transfer_seconds = 0;                 // spent handing messages to the transport
   std::map<std::string, double> compute_seconds;  // reported by each participant
   std::vector<std::uint64_t> output_steps, checkpoint_steps;
 };
