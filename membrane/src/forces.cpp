@@ -141,18 +141,13 @@ MembraneEnergy membrane_forces(const Membrane& membrane, const Positions& x, Pos
     k.origin = x.col(0);
   }
   k.local_area = m.local_area;
-  detail::TriangleEnergies t;
   const double* xp = x.data();
   double* fp = forces.data();
-  if (area && volume) {
-    detail::add_triangle_forces<true, true, true>(membrane, xp, fp, k, t);
-  } else if (area) {
-    detail::add_triangle_forces<true, true, false>(membrane, xp, fp, k, t);
-  } else if (volume) {
-    detail::add_triangle_forces<true, false, true>(membrane, xp, fp, k, t);
-  } else {
-    detail::add_triangle_forces<true, false, false>(membrane, xp, fp, k, t);
-  }
+  const detail::TriangleEnergies t =
+      area && volume ? detail::triangle_terms<true, true, true, true>(membrane, xp, fp, k)
+      : area         ? detail::triangle_terms<true, true, false, true>(membrane, xp, fp, k)
+      : volume       ? detail::triangle_terms<true, false, true, true>(membrane, xp, fp, k)
+                     : detail::triangle_terms<true, false, false, true>(membrane, xp, fp, k);
   e.shear = t.shear;
   e.local_area = 0.5 * m.local_area * t.local_area_sum;
   if (m.bending > 0) e.bending = add_bending_forces(membrane, x, forces);

@@ -6,7 +6,7 @@
 //   dE/de1 = 2 E_a e1 + E_b e2,  dE/de2 = E_b e1 + 2 E_c e2  (E_a = dE/da, ...),
 // and the forces are F1 = -dE/de1, F2 = -dE/de2, F0 = -(F1 + F2). They are combinations of the
 // edge vectors, so their sum and their torque vanish exactly. The kernel is
-// detail::add_triangle_forces (element_forces.hpp), shared with the area and volume terms.
+// detail::triangle_terms (element_forces.hpp), shared with the area and volume terms.
 #include <cassert>
 
 #include "element_forces.hpp"
@@ -15,20 +15,12 @@ namespace plexus::membrane {
 
 double shear_energy(const Membrane& membrane, const Positions& x) {
   assert(x.cols() == membrane.reference.vertex_count);
-  double energy = 0;
-  for (const TriangleReference& t : membrane.reference.triangles) {
-    const Vec3 x0 = x.col(t.v[0]);
-    const detail::Gram m = detail::gram(x.col(t.v[1]) - x0, x.col(t.v[2]) - x0);
-    energy += t.area * detail::law_energy(membrane.moduli, detail::strain_invariants(t, m));
-  }
-  return energy;
+  return detail::triangle_terms<true, false, false, false>(membrane, x.data(), nullptr, {}).shear;
 }
 
 double add_shear_forces(const Membrane& membrane, const Positions& x, Positions& forces) {
   assert(x.cols() == membrane.reference.vertex_count && forces.cols() == x.cols());
-  detail::TriangleEnergies energy;
-  detail::add_triangle_forces<true, false, false>(membrane, x.data(), forces.data(), {}, energy);
-  return energy.shear;
+  return detail::triangle_terms<true, false, false, true>(membrane, x.data(), forces.data(), {}).shear;
 }
 
 }  // namespace plexus::membrane

@@ -97,6 +97,11 @@ TEST_P(ForceTerms, ForcesAreTheNegativeEnergyGradient) {
     const Positions x = deformed(mesh, cell.membrane.reference.mean_edge_length, 7);
     for (const Term& term : all_terms()) {
       EXPECT_LT(gradient_error(term, cell.membrane, x), 1e-6) << term.name << ", " << mesh.vertex_count() << " nodes";
+      // The energy the force evaluation returns is the term's energy (to rounding: the fused
+      // kernels may contract multiply-adds differently).
+      Positions forces = Positions::Zero(3, x.cols());
+      const double energy = term.energy(cell.membrane, x);
+      EXPECT_NEAR(term.forces(cell.membrane, x, forces), energy, 1e-12 * std::abs(energy)) << term.name;
     }
   }
 }
@@ -109,7 +114,9 @@ TEST_P(ForceTerms, ForcesAndEnergiesVanishInTheReferenceShape) {
     const double energy = term.forces(cell.membrane, cell.mesh.vertices, forces);
     EXPECT_LT(forces.colwise().norm().maxCoeff(), 1e-12 * force_scale) << term.name;
     EXPECT_LT(std::abs(energy), 1e-12 * cell.membrane.moduli.ks * cell.membrane.reference.area) << term.name;
-    EXPECT_EQ(energy, term.energy(cell.membrane, cell.mesh.vertices)) << term.name;
+    EXPECT_LT(std::abs(term.energy(cell.membrane, cell.mesh.vertices)),
+              1e-12 * cell.membrane.moduli.ks * cell.membrane.reference.area)
+        << term.name;
   }
 }
 
