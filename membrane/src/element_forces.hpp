@@ -8,7 +8,8 @@
 // on the stack), computes every lane with Eigen's packet math (vector sqrt and division, no
 // calls), then scatters the node forces one element at a time (two elements of a block may share
 // a node). The tail block repeats its last element in the unused lanes and drops them. Energy-only
-// and force evaluations run the same lane code, so their energies agree to the last bit.
+// and force evaluations run the same lane code (their energies agree to rounding: the compiler
+// may contract multiply-adds differently in each instantiation).
 #pragma once
 #include <algorithm>
 
