@@ -161,8 +161,8 @@ class LbmSolver final : public FluidSolver {
     // The Q arrays are padded so that they do not start a multiple of 4 KiB apart: equal
     // low address bits in 27 concurrent streams alias in the caches and the load-store unit.
     stride_ = (n_ + 7) / 8 * 8 + 16;
-    if (stride_ * L::q >= std::numeric_limits<std::uint32_t>::max())
-      throw Error("fluid geometry: " + std::to_string(n_) + " fluid cells exceed the 32-bit link table",
+    if (stride_ * L::q >= kernels::split_tag)
+      throw Error("fluid geometry: " + std::to_string(n_) + " fluid cells exceed the 31-bit link table",
                   "coarsen the grid or split the domain into blocks");
     has_body_force_ = params_.body_force[0] != 0 || params_.body_force[1] != 0 || params_.body_force[2] != 0;
     build_links();
@@ -338,7 +338,8 @@ class LbmSolver final : public FluidSolver {
 
   template <bool Even, Collision C>
   void sweep() {
-    const kernels::Streaming streaming{f_.data(), link_.data(), run_.data(), stride_, n_ / kernels::lanes};
+    const kernels::Streaming streaming{f_.data(), link_.data(), run_.data(), split_.data(), stride_,
+                                       n_ / kernels::lanes};
     const std::uint8_t* const touched = force_.is_touched.data();
     const kernels::BlockForce force{force_.g.data(), {params_.body_force[0], params_.body_force[1], params_.body_force[2]}};
     const bool body = has_body_force_;
@@ -410,26 +411,13 @@ class LbmSolver final : public FluidSolver {
         if (cu != 0) wall_links_.push_back({static_cast<std::uint32_t>(bounce), -2.0 * L::w[i] * params_.rho0 * cu / cs2});
       }
     }
-    build_runs();
+    kernels::build_run_table(link_.data(), L::q, stride_, n_ / kernels::lanes, run_, split_);
     if (geo_.face(Face::XMax).kind != BoundaryKind::Outlet) return;
     for (int z = 0; z < geo_.nz; ++z)
       for (int y = 0; y < geo_.ny; ++y) {
         const std::int32_t cell = dense_to_fluid_[geo_.index(geo_.nx - 1, y, z)];
         const std::int32_t donor = dense_to_fluid_[geo_.index(geo_.nx - 2, y, z)];
         if (cell >= 0 && donor >= 0) outlet_cells_.push_back({cell, donor});
-      }
-  }
-
-  // kernels::Streaming::run from the link table.
-  void build_runs() {
-    const std::size_t blocks = n_ / kernels::lanes;
-    run_.assign(blocks * L::q, kernels::no_run);
-    for (int i = 0; i < L::q; ++i)
-      for (std::size_t b = 0; b < blocks; ++b) {
-        const std::uint32_t* to = &link_[static_cast<std::size_t>(i) * stride_ + b * kernels::lanes];
-        bool consecutive = true;
-        for (int l = 1; l < kernels::lanes; ++l) consecutive = consecutive && to[l] == to[0] + l;
-        if (consecutive) run_[b * L::q + i] = to[0];
       }
   }
 
@@ -465,6 +453,7 @@ class LbmSolver final : public FluidSolver {
   std::vector<double, HugePageAllocator<double>> f_;
   std::vector<std::uint32_t, HugePageAllocator<std::uint32_t>> link_;
   std::vector<std::uint32_t, HugePageAllocator<std::uint32_t>> run_;  // kernels::Streaming::run
+  std::vector<kernels::SplitRun> split_;                               // kernels::Streaming::split
   std::vector<WallLink> wall_links_;
   std::vector<OutletCell> outlet_cells_;
   ForceField force_;

@@ -2,7 +2,8 @@
 // (lbm_kernels.hpp) on a random state, for every lattice, collision, with and without force,
 // on both AA parities. The odd step streams through a random link table that is valid for
 // the AA pattern (each cell owns its Q slots: a permutation per direction pair, the inverse
-// for the opposite direction), with runs of consecutive targets and gathered blocks mixed.
+// for the opposite direction), with runs of consecutive targets, split runs and gathered
+// blocks mixed.
 // The two kernels order their floating-point operations differently: agreement to 1e-14
 // relative to the populations (tens of ulps) is round-off.
 #include <gtest/gtest.h>
@@ -25,6 +26,7 @@ struct State {
   std::size_t blocks, n, stride;
   std::vector<double> f, g;
   std::vector<std::uint32_t> link, run;
+  std::vector<kernels::SplitRun> split;
 };
 
 // Populations near equilibrium at rho ~ 1, |u| ~ 0.05, force density ~ 1e-3, and a link table
@@ -50,7 +52,8 @@ State<L> random_state(std::size_t blocks, std::mt19937& rng) {
     const int o = L::opposite[i];
     if (o < i) continue;
     // Block-wise: runs of consecutive targets shifted by 1 or 2 cells (misaligned, as the
-    // neighbours of a fluid row), or aligned blocks, every other one shuffled, permuted.
+    // neighbours of a fluid row; the last block wraps: a split run), or aligned blocks, every
+    // other one with its lanes shuffled (element by element) or rotated (a split), permuted.
     const int shift = i % 3;
     std::vector<std::uint32_t> target(s.n), block_order(blocks);
     std::iota(block_order.begin(), block_order.end(), 0u);
@@ -59,6 +62,7 @@ State<L> random_state(std::size_t blocks, std::mt19937& rng) {
       std::vector<std::uint32_t> lane(lanes);
       std::iota(lane.begin(), lane.end(), 0u);
       if (b % 2 && shift == 0) std::shuffle(lane.begin(), lane.end(), rng);
+      if (b % 4 == 2 && shift == 0) std::rotate(lane.begin(), lane.begin() + 3, lane.end());
       for (int l = 0; l < lanes; ++l) target[b * lanes + l] = (block_order[b] * lanes + lane[l] + shift) % s.n;
     }
     for (std::size_t x = 0; x < s.n; ++x) {
@@ -66,23 +70,18 @@ State<L> random_state(std::size_t blocks, std::mt19937& rng) {
       s.link[o * s.stride + target[x]] = static_cast<std::uint32_t>(o * s.stride + x);
     }
   }
-  s.run.assign(blocks * L::q, kernels::no_run);
-  for (int i = 0; i < L::q; ++i)
-    for (std::size_t b = 0; b < blocks; ++b) {
-      const std::uint32_t* to = &s.link[i * s.stride + b * lanes];
-      bool consecutive = true;
-      for (int l = 1; l < lanes; ++l) consecutive = consecutive && to[l] == to[0] + l;
-      if (consecutive) s.run[b * L::q + i] = to[0];
-    }
+  kernels::build_run_table(s.link.data(), L::q, s.stride, blocks, s.run, s.split);
   return s;
 }
 
 template <class L, Collision C, bool Forced, bool Even>
 void expect_sweep_matches_reference(std::mt19937& rng) {
   State<L> s = random_state<L>(24, rng);
-  const std::size_t runs = std::count_if(s.run.begin(), s.run.end(), [](std::uint32_t r) { return r != kernels::no_run; });
-  ASSERT_GT(runs, s.run.size() / 4);  // odd steps take both paths: vector runs
-  ASSERT_LT(runs, s.run.size());      // and element-wise gathers
+  const auto count = [&](auto taken) { return std::count_if(s.run.begin(), s.run.end(), taken); };
+  // Odd steps take all three paths: vector runs, split runs and element-wise gathers.
+  ASSERT_GT(count([](std::uint32_t r) { return r < kernels::split_tag; }), s.run.size() / 4);
+  ASSERT_GT(count([](std::uint32_t r) { return r >= kernels::split_tag && r != kernels::no_run; }), s.run.size() / 50);
+  ASSERT_GT(count([](std::uint32_t r) { return r == kernels::no_run; }), s.run.size() / 50);
   const kernels::Relaxation r = kernels::relaxation(0.73, 3.0 / 16.0);
   const kernels::BlockForce force{s.g.data(), {2e-4, -1e-4, 3e-4}};
 
@@ -100,7 +99,7 @@ void expect_sweep_matches_reference(std::mt19937& rng) {
     for (int i = 0; i < L::q; ++i) reference[Even ? L::opposite[i] * s.stride + x : s.link[i * s.stride + x]] = cell[i];
   }
 
-  const kernels::Streaming streaming{s.f.data(), s.link.data(), s.run.data(), s.stride, s.blocks};
+  const kernels::Streaming streaming{s.f.data(), s.link.data(), s.run.data(), s.split.data(), s.stride, s.blocks};
   for (std::size_t b = 0; b < s.blocks; ++b) kernels::collide_stream_block<L, C, Forced, Even>(streaming, b, r, force);
 
   double worst = 0, moved = 0;

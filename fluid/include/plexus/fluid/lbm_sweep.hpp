@@ -12,6 +12,10 @@
 #include <cstdint>
 #include <utility>
 
+#ifdef __AVX512F__
+#include <immintrin.h>
+#endif
+
 #include "plexus/fluid/lattice.hpp"
 #include "plexus/fluid/lbm_kernels.hpp"
 #include "plexus/fluid/solver.hpp"
@@ -96,28 +100,94 @@ inline void collide_block(Lanes (&f)[L::q], const Relaxation& r, const Lanes* g)
   });
 }
 
-// The odd step streams through the link table; where the lanes targets of a block and
-// direction are consecutive storage slots (a fluid run along x, the common case) that block
-// moves them with one vector load or store instead of a gather or scatter. run[b * Q + i]
-// is the storage index of lane 0's slot in that case, else no_run: the run table costs Q 4
-// bytes per block of lanes cells instead of per cell, block after block in one stream.
-inline constexpr std::uint32_t no_run = 0xffffffffu;
+// The odd step streams through the link table. Where the lanes targets of a block and
+// direction are consecutive storage slots (a fluid run along x) the block moves them with one
+// vector load or store: run[b * Q + i] is the storage index of lane 0's slot. Where a solid,
+// a row end or a periodic wrap breaks the run, the targets still fall into a few runs — the
+// lanes before the break, the bounce-back lanes (the cells' own slots), the lanes after it —
+// and the block moves each with one masked vector load or store (a SplitRun). Only targets in
+// more than split_parts runs go element by element. The tables cost Q 4 bytes per block of
+// lanes cells, plus 16 bytes per split (block, direction), in one stream block after block.
+inline constexpr int split_parts = 3;
+inline constexpr std::uint32_t split_tag = 0x80000000u;  // run[] >= split_tag: split[run - split_tag]
+inline constexpr std::uint32_t no_run = 0xffffffffu;     // element by element through the link table
+
+struct SplitRun {
+  std::int32_t base[split_parts];  // lane l of part k takes slot base[k] + l
+  std::uint8_t mask[split_parts];  // the lanes of part k (0: part unused, base 0)
+};
 
 struct Streaming {
   double* __restrict f;                    // populations, f[i * stride + cell]
   const std::uint32_t* __restrict link;    // link[i * stride + cell], see lbm_solver.cpp
-  const std::uint32_t* __restrict run;     // run[b * Q + i], or no_run
+  const std::uint32_t* __restrict run;     // run[b * Q + i]: a run, split_tag + a split, or no_run
+  const SplitRun* __restrict split;
   std::size_t stride, blocks;
 };
 
-// The lanes targets of a block that are not one run: element by element through the link
-// table, kept out of line so that the vector path of the block stays compact.
-[[gnu::noinline, gnu::cold]] inline void gather(const double* f, const std::uint32_t* from, Lanes& v) {
-  double gathered[lanes];
-  for (int l = 0; l < lanes; ++l) gathered[l] = f[from[l]];
-  __builtin_memcpy(&v, gathered, sizeof(Lanes));
+// run and split for the link table link[i * stride + cell] of q directions over `blocks`
+// blocks; storage indices below split_tag (the caller checks q stride < split_tag).
+template <class RunVector, class SplitVector>
+void build_run_table(const std::uint32_t* link, int q, std::size_t stride, std::size_t blocks, RunVector& run,
+                     SplitVector& split) {
+  run.assign(blocks * q, no_run);
+  split.clear();
+  for (std::size_t b = 0; b < blocks; ++b)
+    for (int i = 0; i < q; ++i) {
+      const std::uint32_t* to = link + i * stride + b * lanes;
+      SplitRun s{};
+      int parts = 0;
+      bool fits = true;
+      for (int l = 0; l < lanes && fits; ++l) {
+        const std::int64_t base = std::int64_t(to[l]) - l;
+        int k = 0;
+        while (k < parts && s.base[k] != base) ++k;
+        if (k == parts) {
+          fits = parts < split_parts && base >= 0;
+          if (fits) s.base[parts++] = static_cast<std::int32_t>(base);
+        }
+        if (fits) s.mask[k] |= static_cast<std::uint8_t>(1u << l);
+      }
+      if (fits && parts == 1) {
+        run[b * q + i] = static_cast<std::uint32_t>(s.base[0]);
+      } else if (fits && split.size() < no_run - split_tag) {
+        run[b * q + i] = split_tag + static_cast<std::uint32_t>(split.size());
+        split.push_back(s);
+      }
+    }
 }
-[[gnu::noinline, gnu::cold]] inline void scatter(double* f, const std::uint32_t* to, const Lanes& v) {
+
+// Masked vector moves of a split run (every lane is in one part).
+inline Lanes load_split(const double* f, const SplitRun& s) {
+#ifdef __AVX512F__
+  __m512d v = _mm512_maskz_loadu_pd(s.mask[0], f + s.base[0]);
+  for (int k = 1; k < split_parts; ++k) v = _mm512_mask_loadu_pd(v, s.mask[k], f + s.base[k]);
+  return v;
+#else
+  Lanes v = Lanes{} + 0.0;
+  for (int k = 0; k < split_parts; ++k)
+    for (int l = 0; l < lanes; ++l)
+      if (s.mask[k] >> l & 1) v[l] = f[s.base[k] + l];
+  return v;
+#endif
+}
+inline void store_split(double* f, const SplitRun& s, Lanes v) {
+#ifdef __AVX512F__
+  for (int k = 0; k < split_parts; ++k) _mm512_mask_storeu_pd(f + s.base[k], s.mask[k], v);
+#else
+  for (int k = 0; k < split_parts; ++k)
+    for (int l = 0; l < lanes; ++l)
+      if (s.mask[k] >> l & 1) f[s.base[k] + l] = v[l];
+#endif
+}
+
+// The targets of a block that fit no split: element by element through the link table.
+inline Lanes gather(const double* f, const std::uint32_t* from) {
+  Lanes v;
+  for (int l = 0; l < lanes; ++l) v[l] = f[from[l]];
+  return v;
+}
+inline void scatter(double* f, const std::uint32_t* to, Lanes v) {
   for (int l = 0; l < lanes; ++l) f[to[l]] = v[l];
 }
 
@@ -131,10 +201,12 @@ template <class L, Collision C, bool Forced, bool Even>
     constexpr int o = L::opposite[i];
     if constexpr (Even) {
       __builtin_memcpy(&p[i], s.f + i * s.stride + x0, sizeof(Lanes));
-    } else if (const std::uint32_t run = s.run[b * L::q + o]; run != no_run) [[likely]] {
+    } else if (const std::uint32_t run = s.run[b * L::q + o]; run < split_tag) [[likely]] {
       __builtin_memcpy(&p[i], s.f + run, sizeof(Lanes));
-    } else {
-      gather(s.f, s.link + o * s.stride + x0, p[i]);
+    } else if (run != no_run) {
+      p[i] = load_split(s.f, s.split[run - split_tag]);
+    } else [[unlikely]] {
+      p[i] = gather(s.f, s.link + o * s.stride + x0);
     }
   });
   Lanes g[3] = {};
@@ -145,9 +217,11 @@ template <class L, Collision C, bool Forced, bool Even>
   for_each_velocity<L::q>([&](auto i) {
     if constexpr (Even) {
       __builtin_memcpy(s.f + L::opposite[i] * s.stride + x0, &p[i], sizeof(Lanes));
-    } else if (const std::uint32_t run = s.run[b * L::q + i]; run != no_run) [[likely]] {
+    } else if (const std::uint32_t run = s.run[b * L::q + i]; run < split_tag) [[likely]] {
       __builtin_memcpy(s.f + run, &p[i], sizeof(Lanes));
-    } else {
+    } else if (run != no_run) {
+      store_split(s.f, s.split[run - split_tag], p[i]);
+    } else [[unlikely]] {
       scatter(s.f, s.link + i * s.stride + x0, p[i]);
     }
   });
