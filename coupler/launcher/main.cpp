@@ -15,7 +15,9 @@
 #include "plexus/common/config.hpp"
 #include "plexus/coupler/scene.hpp"
 #include "plexus/fluid/scene.hpp"
+#include "plexus/membrane/dynamics.hpp"
 #include "plexus/membrane/scene.hpp"
+#include "plexus/membrane/topology.hpp"
 #include "process.hpp"
 
 namespace fs = std::filesystem;
@@ -48,6 +50,19 @@ int check(const fs::path& scene_path) {
     membrane::MembraneScene ms = membrane::read_membrane_scene(membrane_root, dir);
     if (cs.has_fluid) {
       std::cout << membrane::format_report(ms, viscosity, dt);
+      // The explicit membrane update needs every membrane relaxation time well above dt
+      // (validation-data.md section 8): refuse below 1, warn below 5.
+      const auto& mesh = ms.cells.front().mesh;
+      const double margin = membrane::stability_margins(
+          membrane::make_membrane(mesh, membrane::build_topology(mesh), ms.moduli), viscosity, dt).smallest();
+      if (margin < 1)
+        throw Error("the explicit membrane update is unstable: its fastest relaxation time is " +
+                        std::to_string(margin) + " dt",
+                    "lower fluid.tau or refine domain.dx (both shrink dt = (tau - 1/2)/3 dx^2/nu), or soften the "
+                    "stiffest membrane modulus");
+      if (margin < 5)
+        std::cout << "          warning: the membrane's fastest relaxation time is only " << margin
+                  << " dt; the explicit update may oscillate (lower fluid.tau for more margin)\n";
       // Ca = mu gamma r / ks (validation-data.md section 1).
       const auto& v = ms.cells.front().mesh.vertices;
       const double radius = 0.5 * (v.rowwise().maxCoeff() - v.rowwise().minCoeff()).maxCoeff();
@@ -78,6 +93,7 @@ int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string 
     if (!fs::exists(scene_path))
       throw Error("no scene.toml in " + restart.string(), "give the run directory of an earlier plexus run");
   }
+  check(scene_path);  // the numbers the run goes at, and a refusal before anything starts
   const ConfigDocument doc = load_config_file(scene_path.string());
   ConfigNode root(doc.root, "");
   const coupler::CouplerScene cs = coupler::read_coupler_scene(root, scene_path.parent_path());
