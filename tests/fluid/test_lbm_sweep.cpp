@@ -52,17 +52,19 @@ State<L> random_state(std::size_t blocks, std::mt19937& rng) {
     const int o = L::opposite[i];
     if (o < i) continue;
     // Block-wise: runs of consecutive targets shifted by 1 or 2 cells (misaligned, as the
-    // neighbours of a fluid row; the last block wraps: a split run), or aligned blocks, every
-    // other one with its lanes shuffled (element by element) or rotated (a split), permuted.
+    // neighbours of a fluid row; the last block wraps: a split run), or aligned blocks; in the
+    // first half of the blocks these are permuted, every other one with its lanes shuffled
+    // (element by element) or rotated (a split run). The second half keeps blocks of runs.
     const int shift = i % 3;
     std::vector<std::uint32_t> target(s.n), block_order(blocks);
     std::iota(block_order.begin(), block_order.end(), 0u);
-    if (shift == 0) std::shuffle(block_order.begin(), block_order.end(), rng);
+    if (shift == 0) std::shuffle(block_order.begin(), block_order.begin() + blocks / 2, rng);
     for (std::size_t b = 0; b < blocks; ++b) {
       std::vector<std::uint32_t> lane(lanes);
       std::iota(lane.begin(), lane.end(), 0u);
-      if (b % 2 && shift == 0) std::shuffle(lane.begin(), lane.end(), rng);
-      if (b % 4 == 2 && shift == 0) std::rotate(lane.begin(), lane.begin() + 3, lane.end());
+      const bool irregular = shift == 0 && b < blocks / 2;
+      if (irregular && b % 2) std::shuffle(lane.begin(), lane.end(), rng);
+      if (irregular && b % 4 == 2) std::rotate(lane.begin(), lane.begin() + 3, lane.end());
       for (int l = 0; l < lanes; ++l) target[b * lanes + l] = (block_order[b] * lanes + lane[l] + shift) % s.n;
     }
     for (std::size_t x = 0; x < s.n; ++x) {
@@ -77,11 +79,14 @@ State<L> random_state(std::size_t blocks, std::mt19937& rng) {
 template <class L, Collision C, bool Forced, bool Even>
 void expect_sweep_matches_reference(std::mt19937& rng) {
   State<L> s = random_state<L>(24, rng);
-  const auto count = [&](auto taken) { return std::count_if(s.run.begin(), s.run.end(), taken); };
-  // Odd steps take all three paths: vector runs, split runs and element-wise gathers.
-  ASSERT_GT(count([](std::uint32_t r) { return r < kernels::split_tag; }), s.run.size() / 4);
-  ASSERT_GT(count([](std::uint32_t r) { return r >= kernels::split_tag && r != kernels::no_run; }), s.run.size() / 50);
-  ASSERT_GT(count([](std::uint32_t r) { return r == kernels::no_run; }), s.run.size() / 50);
+  // Odd steps take all three paths: blocks of vector runs, split blocks of masked runs, and
+  // in those directions element by element.
+  std::size_t run_blocks = 0;
+  for (std::size_t b = 0; b < s.blocks; ++b) run_blocks += s.run[b * L::q] < kernels::split_tag;
+  ASSERT_GT(run_blocks, 0u);
+  ASSERT_LT(run_blocks, s.blocks);
+  ASSERT_TRUE(std::any_of(s.split.begin(), s.split.end(), [](const kernels::SplitRun& r) { return r.mask[0] == 0; }));
+  ASSERT_TRUE(std::any_of(s.split.begin(), s.split.end(), [](const kernels::SplitRun& r) { return r.mask[1] != 0; }));
   const kernels::Relaxation r = kernels::relaxation(0.73, 3.0 / 16.0);
   const kernels::BlockForce force{s.g.data(), {2e-4, -1e-4, 3e-4}};
 

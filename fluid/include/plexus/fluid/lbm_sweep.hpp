@@ -11,6 +11,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <utility>
+#include <vector>
 
 #ifdef __AVX512F__
 #include <immintrin.h>
@@ -100,65 +101,80 @@ inline void collide_block(Lanes (&f)[L::q], const Relaxation& r, const Lanes* g)
   });
 }
 
-// The odd step streams through the link table. Where the lanes targets of a block and
-// direction are consecutive storage slots (a fluid run along x) the block moves them with one
-// vector load or store: run[b * Q + i] is the storage index of lane 0's slot. Where a solid,
-// a row end or a periodic wrap breaks the run, the targets still fall into a few runs — the
-// lanes before the break, the bounce-back lanes (the cells' own slots), the lanes after it —
-// and the block moves each with one masked vector load or store (a SplitRun). Only targets in
-// more than split_parts runs go element by element. The tables cost Q 4 bytes per block of
-// lanes cells, plus 16 bytes per split (block, direction), in one stream block after block.
+// The odd step streams through the link table. Where the lanes targets of every direction of
+// a block are consecutive storage slots (fluid runs along x) the block moves each direction
+// with one vector load or store: run[b * Q + i] is the storage index of lane 0's slot (4 bytes
+// per block and direction). Where a solid, a row end or a periodic wrap breaks a run, the
+// targets still fall into a few runs — the lanes before the break, the bounce-back lanes (the
+// cells' own slots), the lanes after it — and such a block moves every direction as
+// split_parts masked vector loads or stores, without a branch per direction (with pillars
+// about half of the directions are broken, in no predictable order): run[b * Q] is then
+// split_tag + k and split[k * Q + i] describes direction i (16 bytes per block and direction).
+// Only a direction whose targets fall into more than split_parts runs goes element by element.
 inline constexpr int split_parts = 3;
-inline constexpr std::uint32_t split_tag = 0x80000000u;  // run[] >= split_tag: split[run - split_tag]
-inline constexpr std::uint32_t no_run = 0xffffffffu;     // element by element through the link table
+inline constexpr std::uint32_t split_tag = 0x80000000u;  // run[b * Q] >= split_tag: a split block
 
 struct SplitRun {
   std::int32_t base[split_parts];  // lane l of part k takes slot base[k] + l
-  std::uint8_t mask[split_parts];  // the lanes of part k (0: part unused, base 0)
+  std::uint8_t mask[split_parts];  // the lanes of part k (0: part unused); all 0: element by element
 };
 
 struct Streaming {
-  double* __restrict f;                    // populations, f[i * stride + cell]
-  const std::uint32_t* __restrict link;    // link[i * stride + cell], see lbm_solver.cpp
-  const std::uint32_t* __restrict run;     // run[b * Q + i]: a run, split_tag + a split, or no_run
-  const SplitRun* __restrict split;
+  double* __restrict f;                  // populations, f[i * stride + cell]
+  const std::uint32_t* __restrict link;  // link[i * stride + cell], see lbm_solver.cpp
+  const std::uint32_t* __restrict run;   // run[b * Q + i], or split_tag + k in run[b * Q]
+  const SplitRun* __restrict split;      // split[k * Q + i]
   std::size_t stride, blocks;
 };
+
+// The targets to[0 .. lanes) as runs: the parts, or all masks 0 if they need more.
+inline SplitRun split_run(const std::uint32_t* to) {
+  SplitRun s{};
+  int parts = 0;
+  for (int l = 0; l < lanes; ++l) {
+    const std::int64_t base = std::int64_t(to[l]) - l;
+    int k = 0;
+    while (k < parts && s.base[k] != base) ++k;
+    if (k == parts) {
+      if (parts == split_parts || base < 0) return SplitRun{};
+      s.base[parts++] = static_cast<std::int32_t>(base);
+    }
+    s.mask[k] |= static_cast<std::uint8_t>(1u << l);
+  }
+  return s;
+}
 
 // run and split for the link table link[i * stride + cell] of q directions over `blocks`
 // blocks; storage indices below split_tag (the caller checks q stride < split_tag).
 template <class RunVector, class SplitVector>
 void build_run_table(const std::uint32_t* link, int q, std::size_t stride, std::size_t blocks, RunVector& run,
                      SplitVector& split) {
-  run.assign(blocks * q, no_run);
+  run.assign(blocks * q, 0);
   split.clear();
-  for (std::size_t b = 0; b < blocks; ++b)
+  std::vector<SplitRun> block(q);
+  for (std::size_t b = 0; b < blocks; ++b) {
+    bool runs = true;
     for (int i = 0; i < q; ++i) {
-      const std::uint32_t* to = link + i * stride + b * lanes;
-      SplitRun s{};
-      int parts = 0;
-      bool fits = true;
-      for (int l = 0; l < lanes && fits; ++l) {
-        const std::int64_t base = std::int64_t(to[l]) - l;
-        int k = 0;
-        while (k < parts && s.base[k] != base) ++k;
-        if (k == parts) {
-          fits = parts < split_parts && base >= 0;
-          if (fits) s.base[parts++] = static_cast<std::int32_t>(base);
-        }
-        if (fits) s.mask[k] |= static_cast<std::uint8_t>(1u << l);
-      }
-      if (fits && parts == 1) {
-        run[b * q + i] = static_cast<std::uint32_t>(s.base[0]);
-      } else if (fits && split.size() < no_run - split_tag) {
-        run[b * q + i] = split_tag + static_cast<std::uint32_t>(split.size());
-        split.push_back(s);
-      }
+      block[i] = split_run(link + i * stride + b * lanes);
+      runs = runs && block[i].mask[0] == 0xff;
     }
+    if (runs) {
+      for (int i = 0; i < q; ++i) run[b * q + i] = static_cast<std::uint32_t>(block[i].base[0]);
+    } else {
+      run[b * q] = split_tag + static_cast<std::uint32_t>(split.size() / q);
+      split.insert(split.end(), block.begin(), block.end());
+    }
+  }
 }
 
-// Masked vector moves of a split run (every lane is in one part).
-inline Lanes load_split(const double* f, const SplitRun& s) {
+// Masked vector moves of a split run (every lane is in one part); a direction that fits no
+// split goes element by element through the link table `at`.
+inline Lanes load_split(const double* f, const SplitRun& s, const std::uint32_t* at) {
+  if (s.mask[0] == 0) [[unlikely]] {
+    Lanes v;
+    for (int l = 0; l < lanes; ++l) v[l] = f[at[l]];
+    return v;
+  }
 #ifdef __AVX512F__
   __m512d v = _mm512_maskz_loadu_pd(s.mask[0], f + s.base[0]);
   for (int k = 1; k < split_parts; ++k) v = _mm512_mask_loadu_pd(v, s.mask[k], f + s.base[k]);
@@ -171,7 +187,11 @@ inline Lanes load_split(const double* f, const SplitRun& s) {
   return v;
 #endif
 }
-inline void store_split(double* f, const SplitRun& s, Lanes v) {
+inline void store_split(double* f, const SplitRun& s, const std::uint32_t* at, Lanes v) {
+  if (s.mask[0] == 0) [[unlikely]] {
+    for (int l = 0; l < lanes; ++l) f[at[l]] = v[l];
+    return;
+  }
 #ifdef __AVX512F__
   for (int k = 0; k < split_parts; ++k) _mm512_mask_storeu_pd(f + s.base[k], s.mask[k], v);
 #else
@@ -181,50 +201,39 @@ inline void store_split(double* f, const SplitRun& s, Lanes v) {
 #endif
 }
 
-// The targets of a block that fit no split: element by element through the link table.
-inline Lanes gather(const double* f, const std::uint32_t* from) {
-  Lanes v;
-  for (int l = 0; l < lanes; ++l) v[l] = f[from[l]];
-  return v;
-}
-inline void scatter(double* f, const std::uint32_t* to, Lanes v) {
-  for (int l = 0; l < lanes; ++l) f[to[l]] = v[l];
-}
-
 // One block b of `lanes` cells (cells b * lanes .. b * lanes + lanes - 1, all fluid).
 // Flattened: every lambda and kernel inlined, so the populations stay in vector registers.
 template <class L, Collision C, bool Forced, bool Even>
 [[gnu::flatten]] inline void collide_stream_block(const Streaming& s, std::size_t b, const Relaxation& r, const BlockForce& force) {
   const std::size_t x0 = b * lanes;
+  const std::uint32_t* const run = s.run + b * L::q;
+  const bool runs = Even || run[0] < split_tag;
+  const SplitRun* const split = s.split + (runs ? 0 : (run[0] - split_tag) * std::size_t(L::q));
   Lanes p[L::q];
-  for_each_velocity<L::q>([&](auto i) {
-    constexpr int o = L::opposite[i];
-    if constexpr (Even) {
-      __builtin_memcpy(&p[i], s.f + i * s.stride + x0, sizeof(Lanes));
-    } else if (const std::uint32_t run = s.run[b * L::q + o]; run < split_tag) [[likely]] {
-      __builtin_memcpy(&p[i], s.f + run, sizeof(Lanes));
-    } else if (run != no_run) {
-      p[i] = load_split(s.f, s.split[run - split_tag]);
-    } else [[unlikely]] {
-      p[i] = gather(s.f, s.link + o * s.stride + x0);
-    }
-  });
+  if (runs) [[likely]] {
+    for_each_velocity<L::q>([&](auto i) {
+      const std::size_t from = Even ? i * s.stride + x0 : run[L::opposite[i]];
+      __builtin_memcpy(&p[i], s.f + from, sizeof(Lanes));
+    });
+  } else {
+    for_each_velocity<L::q>([&](auto i) {
+      constexpr int o = L::opposite[i];
+      p[i] = load_split(s.f, split[o], s.link + o * s.stride + x0);
+    });
+  }
   Lanes g[3] = {};
   if constexpr (Forced)
     for (int a = 0; a < 3; ++a)
       for (int l = 0; l < lanes; ++l) g[a][l] = force.body[a] + force.field[3 * (x0 + l) + a];
   collide_block<L, C, Forced>(p, r, g);
-  for_each_velocity<L::q>([&](auto i) {
-    if constexpr (Even) {
-      __builtin_memcpy(s.f + L::opposite[i] * s.stride + x0, &p[i], sizeof(Lanes));
-    } else if (const std::uint32_t run = s.run[b * L::q + i]; run < split_tag) [[likely]] {
-      __builtin_memcpy(s.f + run, &p[i], sizeof(Lanes));
-    } else if (run != no_run) {
-      store_split(s.f, s.split[run - split_tag], p[i]);
-    } else [[unlikely]] {
-      scatter(s.f, s.link + i * s.stride + x0, p[i]);
-    }
-  });
+  if (runs) [[likely]] {
+    for_each_velocity<L::q>([&](auto i) {
+      const std::size_t to = Even ? L::opposite[i] * s.stride + x0 : run[i];
+      __builtin_memcpy(s.f + to, &p[i], sizeof(Lanes));
+    });
+  } else {
+    for_each_velocity<L::q>([&](auto i) { store_split(s.f, split[i], s.link + i * s.stride + x0, p[i]); });
+  }
 }
 
 }  // namespace plexus::fluid::kernels
