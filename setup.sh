@@ -35,6 +35,6 @@ case "$job" in
   test)  ctest --test-dir "$BUILD_DIR" -L 'unit|integration' --output-on-failure -j "$JOBS" "$@" ;;
   long)  ctest --test-dir "$BUILD_DIR" -L long --output-on-failure "$@" ;;
   bench) bench/run_all.sh "$BUILD_DIR" "$@" ;;
-  run)   "$BUILD_DIR"/bin/plexus run "${PLEXUS_SCENE:-configs/plexus_rbc.toml}" --out runs/main "$@" ;;
+  run)   "$BUILD_DIR"/bin/plexus run "${PLEXUS_SCENE:-configs/plexus_rbc.toml}" --out runs/main --overwrite "$@" ;;
   *) echo "usage: ./setup.sh run|test|long|bench|build" >&2; exit 2 ;;
 esac

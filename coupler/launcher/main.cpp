@@ -31,6 +31,7 @@ int check(const fs::path& scene_path) {
   ConfigNode root(doc.root, "");
   const fs::path dir = scene_path.parent_path();
   coupler::CouplerScene cs = coupler::read_coupler_scene(root, dir);
+  for (const char* role : {"fluid", "membrane"}) coupler::attached_files(doc.root, role);  // refuses paths outside
   std::cout << "scene: " << (cs.name.empty() ? scene_path.stem().string() : cs.name) << "\n";
   double dt = 0, viscosity = 0, gamma = 0;
   if (cs.has_fluid) {
@@ -86,12 +87,19 @@ fs::path find_program(const std::string& name) {
   throw Error("cannot find the program " + name + " next to " + here.string(), "build the project (./setup.sh build)");
 }
 
-int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string endpoint, double grace) {
+int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string endpoint, double grace,
+        bool overwrite) {
   if (!restart.empty()) {
     out = restart;
     scene_path = restart / "scene.toml";
     if (!fs::exists(scene_path))
       throw Error("no scene.toml in " + restart.string(), "give the run directory of an earlier plexus run");
+  }
+  if (restart.empty() && fs::exists(out / "scene.toml")) {
+    if (!overwrite)
+      throw Error("the run directory " + out.string() + " holds an earlier run",
+                  "choose another --out, add --overwrite to replace it, or resume it with --restart " + out.string());
+    fs::remove_all(out);
   }
   check(scene_path);  // the numbers the run goes at, and a refusal before anything starts
   const ConfigDocument doc = load_config_file(scene_path.string());
@@ -99,7 +107,16 @@ int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string 
   const coupler::CouplerScene cs = coupler::read_coupler_scene(root, scene_path.parent_path());
   fs::create_directories(out);
   out = fs::canonical(out);
-  if (restart.empty()) fs::copy_file(scene_path, out / "scene.toml", fs::copy_options::overwrite_existing);
+  if (restart.empty()) {
+    // The run directory is self-contained: the scene and the files it reads, so that
+    // `plexus run --restart` works from it alone.
+    fs::copy_file(scene_path, out / "scene.toml", fs::copy_options::overwrite_existing);
+    for (const char* role : {"fluid", "membrane"})
+      for (const auto& file : coupler::attached_files(doc.root, role)) {
+        fs::create_directories((out / file).parent_path());
+        fs::copy_file(scene_path.parent_path() / file, out / file, fs::copy_options::overwrite_existing);
+      }
+  }
   if (endpoint.empty()) endpoint = cs.endpoint.empty() ? "ipc://" + (out / "coupler.sock").string() : cs.endpoint;
   std::string connect = cs.connect.empty() ? endpoint : cs.connect;
   if (connect.rfind("tcp://*", 0) == 0) connect = "tcp://127.0.0.1" + connect.substr(7);
@@ -144,6 +161,8 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingDirectory);
   run_cmd->add_option("--endpoint", endpoint, "coupler endpoint (default: ipc in the run directory)");
   run_cmd->add_option("--grace", grace, "seconds the others get to exit after one fails")->capture_default_str();
+  bool overwrite = false;
+  run_cmd->add_flag("--overwrite", overwrite, "replace an earlier run in the --out directory");
   CLI11_PARSE(app, argc, argv);
   try {
     if (*check_cmd) return check(scene);
@@ -151,7 +170,7 @@ int main(int argc, char** argv) {
       std::cerr << "plexus run: give SCENE.toml and --out DIR, or --restart DIR\n";
       return 2;
     }
-    return run(scene, out, restart, endpoint, grace);
+    return run(scene, out, restart, endpoint, grace, overwrite);
   } catch (const Error& e) {
     std::cerr << "plexus: error: " << e.message() << "\n";
     return 1;

@@ -3,6 +3,7 @@
 // Participants connect to the endpoint (plexus-fluid --connect ..., plexus-membrane --connect ...).
 #include <CLI/CLI.hpp>
 
+#include <deque>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -58,20 +59,21 @@ int main(int argc, char** argv) {
     settings.connect_timeout = std::chrono::milliseconds(static_cast<long>(scene.connect_timeout * 1000));
     settings.step_timeout = std::chrono::milliseconds(static_cast<long>(scene.step_timeout * 1000));
     settings.restart = restart;
-    // Attachment bytes must outlive the handshake: they are sent borrowed.
-    std::vector<std::vector<char>> attachment_bytes;
-    if (scene.has_fluid) {
-      coupler::ParticipantPlan fluid{"fluid", coupler::participant_config(doc.root, "fluid"), {}};
-      if (auto image = doc.root["geometry"]["image"].value<std::string>()) {
-        attachment_bytes.push_back(read_bytes(scene_dir / *image));
-        const auto& b = attachment_bytes.back();
-        fluid.attachments.push_back(protocol::Field::borrow_bytes(
-            *image, std::as_bytes(std::span<const char>(b.data(), b.size()))));
+    // Attachment bytes must outlive the handshake: they are sent borrowed (a deque keeps them in place).
+    std::deque<std::vector<char>> attachment_bytes;
+    auto plan = [&](const std::string& role, const std::string& part) {
+      coupler::ParticipantPlan p{role, coupler::participant_config(doc.root, part), {}};
+      for (const auto& file : coupler::attached_files(doc.root, part)) {
+        const auto& b = attachment_bytes.emplace_back(read_bytes(scene_dir / file));
+        if (b.empty())
+          throw Error("cannot read '" + (scene_dir / file).string() + "' (or it is empty)",
+                      "check the path given in the scene, relative to the scene file");
+        p.attachments.push_back(protocol::Field::borrow_bytes(file, std::as_bytes(std::span<const char>(b.data(), b.size()))));
       }
-      settings.participants.push_back(std::move(fluid));
-    }
-    if (scene.has_cells)
-      settings.participants.push_back({"membrane/0", coupler::participant_config(doc.root, "membrane"), {}});
+      settings.participants.push_back(std::move(p));
+    };
+    if (scene.has_fluid) plan("fluid", "fluid");
+    if (scene.has_cells) plan("membrane/0", "membrane");
 
     std::vector<std::string> series;
     if (scene.has_fluid && !scene.fluid_fields.empty()) series.push_back("fluid.xdmf");

@@ -1,5 +1,6 @@
 #include "plexus/coupler/scene.hpp"
 
+#include <algorithm>
 #include <set>
 #include <sstream>
 
@@ -95,6 +96,29 @@ std::string participant_config(const toml::table& root, const std::string& role)
   std::ostringstream out;
   out << part;
   return out.str();
+}
+
+
+
+std::vector<std::string> attached_files(const toml::table& root, const std::string& role) {
+  std::vector<std::pair<std::string, std::string>> found;  // key path, file
+  if (role == "fluid") {
+    if (auto image = root["geometry"]["image"].value<std::string>()) found.emplace_back("geometry.image", *image);
+  } else if (auto cells = root["cells"].as_array()) {
+    for (std::size_t i = 0; i < cells->size(); ++i)
+      if (const toml::table* cell = (*cells)[i].as_table())
+        if (auto mesh = (*cell)["mesh"].value<std::string>())
+          found.emplace_back("cells[" + std::to_string(i) + "].mesh", *mesh);
+  }
+  std::vector<std::string> files;
+  for (const auto& [key, file] : found) {
+    const std::filesystem::path p = std::filesystem::path(file).lexically_normal();
+    if (p.is_absolute() || p.empty() || *p.begin() == "..")
+      throw ConfigError(key, "'" + file + "' is not a path inside the scene's folder",
+                        "put the file in or below the folder of the scene file and give its relative path");
+    if (std::find(files.begin(), files.end(), p.string()) == files.end()) files.push_back(p.string());
+  }
+  return files;
 }
 
 }  // namespace plexus::coupler

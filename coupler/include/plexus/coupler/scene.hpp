@@ -49,4 +49,10 @@ CouplerScene read_coupler_scene(ConfigNode& root, const std::filesystem::path& s
 // The text each participant gets in WELCOME: its own sections plus [output] and [time].
 std::string participant_config(const toml::table& root, const std::string& role);
 
+// The files a participant reads besides its config ([geometry] image for the fluid, [[cells]]
+// mesh for the membrane), as written in the scene: paths relative to the scene file, sent as
+// WELCOME attachments so that a participant on another node needs nothing but the endpoint.
+// Throws ConfigError for an absolute path or one that leaves the scene's folder.
+std::vector<std::string> attached_files(const toml::table& root, const std::string& role);
+
 }  // namespace plexus::coupler
