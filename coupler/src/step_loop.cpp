@@ -115,6 +115,7 @@ void StepLoop::handshake() {
   std::map<std::string, const ParticipantPlan*> waiting;
   for (const auto& p : settings_.participants) waiting[p.role] = &p;
   std::optional<std::string> restart_dir;
+  double checkpoint_dt = 0;
   if (settings_.restart) {
     const fs::path latest = settings_.run_directory / "checkpoints" / "latest";
     std::ifstream in(latest);
@@ -125,6 +126,7 @@ void StepLoop::handshake() {
     restart_dir = (settings_.run_directory / "checkpoints" / name).string();
     io::CheckpointReader r(fs::path(*restart_dir) / "coupler.h5");
     first_step_ = static_cast<std::uint64_t>(r.int64_attribute("step"));
+    checkpoint_dt = r.float64_attribute("dt");
   }
   std::map<std::string, protocol::ConfigAccepted> accepted;
   const auto deadline = clock_type::now() + settings_.connect_timeout;
@@ -191,6 +193,11 @@ void StepLoop::handshake() {
   if (!(dt_ > 0))
     throw RunFault("fluid", 0, "reported the time step dt = " + std::to_string(dt_),
                    "the fluid must report its dt in CONFIG (dt_max)");
+  if (restart_dir && dt_ != checkpoint_dt)
+    throw RunFault("coupler", first_step_,
+                   "the checkpoint was taken with dt = " + std::to_string(checkpoint_dt) + " s, the scene now gives " +
+                       std::to_string(dt_) + " s",
+                   "restart with the scene the run was started with (run/scene.toml)");
 }
 
 void StepLoop::step(std::uint64_t n, double t) {
