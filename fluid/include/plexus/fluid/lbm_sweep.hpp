@@ -141,6 +141,10 @@ inline SplitRun split_run(const std::uint32_t* to) {
     }
     s.mask[k] |= static_cast<std::uint8_t>(1u << l);
   }
+  // An unused part moves nothing, but its address still enters the load-store unit: point it at
+  // the first part, not at a slot shared by every block (with base 0, two threads contended for
+  // one cache line and every block's empty moves aliased those of the block before).
+  for (int k = parts; k < split_parts; ++k) s.base[k] = s.base[0];
   return s;
 }
 
