@@ -5,7 +5,8 @@
 // 2. MLUPS (million fluid-cell updates per second) for D3Q19/D3Q27 x BGK/TRT on a dense box
 //    and on a plexus-like box with ~35 % solid pillars, on 1 and 2 threads; the roofline is
 //    bandwidth / (2 Q 8 bytes): 432 B per update for D3Q27, 304 B for D3Q19 (AA pattern,
-//    populations only; odd steps also read Q 4 bytes of link table).
+//    populations only; odd steps also read the run table, Q/2 B per update, 2 Q B more in
+//    split blocks, see docs/fluid.md).
 // 3. Accuracy: force-driven plane Poiseuille and square duct, L2 error against the analytic
 //    solutions (validation-data.md §5) and the seconds to reach steady state.
 // Best and median of several repetitions, the triad measured next to each case. Not a test:
