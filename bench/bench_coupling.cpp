@@ -166,6 +166,7 @@ Compute compute_seconds_per_step(int n, int cells, int repetitions) {
 }  // namespace
 
 int main() {
+  transport::keep_message_buffers_mapped();  // as plexus-coupler and the participants do
   const std::string ipc = "ipc:///tmp/plexus-bench-coupling-" + std::to_string(::getpid()) + ".sock";
   const struct {
     const char* name;

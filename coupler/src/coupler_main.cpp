@@ -28,6 +28,7 @@ std::vector<char> read_bytes(const fs::path& p) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  transport::keep_message_buffers_mapped();
   CLI::App app{"plexus-coupler: the coupler of plexus"};
   std::string scene_path, out, endpoint;
   bool restart = false, allow_plaintext = false;

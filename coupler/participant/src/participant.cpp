@@ -143,6 +143,7 @@ void Participant::refuse(const protocol::Message& message, const std::string& ex
 
 int run_main(const std::string& role, const std::string& endpoint, const Options& options,
              const std::function<void(Participant&)>& serve) {
+  transport::keep_message_buffers_mapped();
   try {
     Participant link(endpoint, role, options);
     try {

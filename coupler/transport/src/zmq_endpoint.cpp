@@ -1,5 +1,7 @@
 #include "plexus/transport/zmq_endpoint.hpp"
 
+#include <malloc.h>
+
 #include <cstring>
 #include <thread>
 #include <vector>
@@ -10,6 +12,12 @@
 #include "receive.hpp"
 
 namespace plexus::transport {
+
+void keep_message_buffers_mapped() {
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);  // serve buffers up to 1 GiB from the heap ...
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);  // ... and keep up to 1 GiB of freed heap for reuse
+}
+
 
 namespace {
 

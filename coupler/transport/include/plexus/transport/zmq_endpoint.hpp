@@ -39,6 +39,13 @@ struct DealerOptions {
   std::optional<CurveClient> curve;
 };
 
+// Keeps freed megabyte message buffers in the process instead of returning them to the system.
+// glibc serves allocations above its mmap threshold with fresh mappings and unmaps them on free,
+// so every received node array (ZeroMQ's buffer, then the aligned copy) pays its page faults
+// again: measured with ten 2562-node cells, 12 ms of a coupled step versus 1.4 ms with the buffers
+// kept (bench/bench_coupling.cpp). Call once at the start of a program that exchanges node data.
+void keep_message_buffers_mapped();
+
 // True for inproc://, ipc://, tcp://127.x.x.x, tcp://localhost and tcp://[::1].
 bool is_local_endpoint(const std::string& endpoint);
 
