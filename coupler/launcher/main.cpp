@@ -117,7 +117,7 @@ int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string 
         fs::copy_file(scene_path.parent_path() / file, out / file, fs::copy_options::overwrite_existing);
       }
   }
-  if (endpoint.empty()) endpoint = cs.endpoint.empty() ? "ipc://" + (out / "coupler.sock").string() : cs.endpoint;
+  if (endpoint.empty()) endpoint = cs.endpoint.empty() ? coupler::local_endpoint(out) : cs.endpoint;
   std::string connect = cs.connect.empty() ? endpoint : cs.connect;
   if (connect.rfind("tcp://*", 0) == 0) connect = "tcp://127.0.0.1" + connect.substr(7);
 

@@ -47,7 +47,7 @@ int main(int argc, char** argv) {
     const fs::path scene_dir = fs::path(scene_path).parent_path();
     const coupler::CouplerScene scene = coupler::read_coupler_scene(root, scene_dir);
     io::prepare_output_directory(out);
-    if (endpoint.empty()) endpoint = scene.endpoint.empty() ? "ipc://" + (fs::absolute(out) / "coupler.sock").string() : scene.endpoint;
+    if (endpoint.empty()) endpoint = scene.endpoint.empty() ? coupler::local_endpoint(out) : scene.endpoint;
 
     coupler::LoopSettings settings;
     settings.duration = scene.duration;

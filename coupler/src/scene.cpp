@@ -1,6 +1,7 @@
 #include "plexus/coupler/scene.hpp"
 
 #include <algorithm>
+#include <functional>
 #include <set>
 #include <sstream>
 
@@ -99,6 +100,13 @@ std::string participant_config(const toml::table& root, const std::string& role)
 }
 
 
+
+std::string local_endpoint(const std::filesystem::path& run_directory) {
+  const std::string path = (std::filesystem::absolute(run_directory) / "coupler.sock").string();
+  if (path.size() <= 107) return "ipc://" + path;
+  const std::size_t hash = std::hash<std::string>{}(path);
+  return "ipc:///tmp/plexus-" + std::to_string(hash) + ".sock";
+}
 
 std::vector<std::string> attached_files(const toml::table& root, const std::string& role) {
   std::vector<std::pair<std::string, std::string>> found;  // key path, file

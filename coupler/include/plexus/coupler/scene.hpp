@@ -46,6 +46,10 @@ struct CouplerScene {
 // Reads the coupler's sections and refuses unknown top-level sections.
 CouplerScene read_coupler_scene(ConfigNode& root, const std::filesystem::path& scene_dir);
 
+// The default endpoint of a run on one machine: ipc://<run dir>/coupler.sock, or a socket in
+// /tmp named after the run when that path exceeds the 107 characters of a Unix socket address.
+std::string local_endpoint(const std::filesystem::path& run_directory);
+
 // The text each participant gets in WELCOME: its own sections plus [output] and [time].
 std::string participant_config(const toml::table& root, const std::string& role);
 
