@@ -121,19 +121,30 @@ int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string 
   std::string connect = cs.connect.empty() ? endpoint : cs.connect;
   if (connect.rfind("tcp://*", 0) == 0) connect = "tcp://127.0.0.1" + connect.substr(7);
 
-  std::vector<launcher::Child> children;
+  // With CURVE on, the participants started here get their key pair and the coupler's public key.
+  auto participant_args = [&](const char* program, const fs::path& key, const char* key_name) {
+    std::vector<std::string> args{find_program(program).string(), "--connect", connect};
+    if (!cs.curve) return args;
+    if (key.empty())
+      throw ConfigError(std::string("coupling.") + key_name, "CURVE is on and plexus run starts this participant here",
+                        std::string("give its secret key file, e.g. ") + key_name + " = \"keys/" + key_name +
+                            "\" (its public key in the .pub file beside it)");
+    for (const std::string& a : {std::string("--curve-key"), fs::absolute(key).string(), std::string("--server-key"),
+                                 fs::absolute(cs.server_key).string() + ".pub"})
+      args.push_back(a);
+    return args;
+  };
+  // Every command line is built (and refused) before anything starts.
   std::vector<std::string> coupler_args{find_program("plexus-coupler").string(), "--scene",
                                         fs::absolute(scene_path).string(), "--out", out.string(), "--endpoint", endpoint};
   if (!restart.empty()) coupler_args.push_back("--restart");
+  std::vector<std::string> fluid_args, membrane_args;
+  if (cs.has_fluid) fluid_args = participant_args("plexus-fluid", cs.fluid_key, "fluid_key");
+  if (cs.has_cells) membrane_args = participant_args("plexus-membrane", cs.membrane_key, "membrane_key");
+  std::vector<launcher::Child> children;
   children.push_back(launcher::spawn("coupler", coupler_args, out / "coupler.log"));
-  if (cs.has_fluid)
-    children.push_back(launcher::spawn(
-        "fluid", {find_program("plexus-fluid").string(), "--connect", connect},
-        out / "fluid.log"));
-  if (cs.has_cells)
-    children.push_back(launcher::spawn("membrane/0",
-                                       {find_program("plexus-membrane").string(), "--connect", connect},
-                                       out / "membrane.log"));
+  if (cs.has_fluid) children.push_back(launcher::spawn("fluid", fluid_args, out / "fluid.log"));
+  if (cs.has_cells) children.push_back(launcher::spawn("membrane/0", membrane_args, out / "membrane.log"));
   const auto failed = launcher::supervise(children, grace);
   if (failed.empty()) {
     std::cout << "plexus: run finished; results in " << out.string() << "\n";

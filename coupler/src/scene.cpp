@@ -78,6 +78,8 @@ CouplerScene read_coupler_scene(ConfigNode& root, const std::filesystem::path& s
       if (s.allowed_keys.empty())
         c->fail("allowed_keys", "CURVE is on but no participant key is allowed",
                 "list the participants' public key files, e.g. allowed_keys = [\"keys/fluid.pub\"]");
+      if (c->has("fluid_key")) s.fluid_key = scene_dir / c->string("fluid_key");
+      if (c->has("membrane_key")) s.membrane_key = scene_dir / c->string("membrane_key");
     }
     c->finish();
   }

@@ -7,7 +7,7 @@ add_dependencies(test_faults ${PLEXUS_COUPLED_PROGRAMS})
 if(TARGET plexus::transport)
   plexus_test(test_faults_curve SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_faults_curve.cpp
               LIBS plexus_coupled_test_support plexus::transport LABEL integration TIMEOUT 60)
-  add_dependencies(test_faults_curve plexus-coupler plexus-fluid)
+  add_dependencies(test_faults_curve plexus plexus-coupler plexus-fluid)
 endif()
 
 # The participant side of the conformance case curve-unknown-key-refused (docs/conformance.md)

@@ -79,4 +79,49 @@ allowed_keys = ["fluid.key.pub"]
   EXPECT_TRUE(fs::exists(dir / "run" / "summary.txt"));
 }
 
+// `plexus run` with CURVE on starts the participants with their keys from [coupling]
+// (fluid_key) and the coupler's public key; without fluid_key it refuses to start anything.
+TEST(CurveCoupledRun, LauncherGivesTheParticipantsTheirKeys) {
+  const fs::path dir = fresh_directory("curve-launcher");
+  write_key_pair(dir / "coupler.key", transport::generate_curve_keypair());
+  write_key_pair(dir / "fluid.key", transport::generate_curve_keypair());
+  const std::string scene = R"([domain]
+dx = "1 um"
+size = ["16 um", "4 um", "10 um"]
+[geometry]
+shape = "box"
+[boundaries]
+x = "inlet-outlet"
+y = "periodic"
+z = "walls"
+peak_velocity = "60 um/s"
+[fluid]
+lattice = "D3Q19"
+density = "1025 kg/m^3"
+viscosity = "1.2 mPa*s"
+tau = 1.0
+[time]
+steps = 20
+[coupling]
+curve = true
+server_key = "coupler.key"
+allowed_keys = ["fluid.key.pub"]
+)";
+  std::ofstream(dir / "without_key.toml") << scene;
+  std::ofstream(dir / "with_key.toml") << scene << "fluid_key = \"fluid.key\"\n";
+  const fs::path plexus = program("plexus");
+  EXPECT_NE(run({plexus.string(), "run", (dir / "without_key.toml").string(), "--out", (dir / "a").string()},
+                dir / "a.log", 30s),
+            0);
+  const std::string refused = read_text(dir / "a.log");
+  EXPECT_NE(refused.find("coupling.fluid_key"), std::string::npos) << refused;
+  EXPECT_FALSE(fs::exists(dir / "a" / "coupler.log")) << "nothing was started";
+  ASSERT_EQ(run({plexus.string(), "run", (dir / "with_key.toml").string(), "--out", (dir / "b").string()},
+                dir / "b.log", 30s),
+            0)
+      << read_text(dir / "b.log");
+  EXPECT_NE(read_text(dir / "b" / "coupler.log").find("fluid joined"), std::string::npos);
+  EXPECT_TRUE(fs::exists(dir / "b" / "summary.txt"));
+}
+
 }  // namespace

@@ -9,6 +9,8 @@
 //                 connect = "tcp://head-node:5555" (what participants connect to; default = endpoint)
 //                 step_timeout = "60 s"; connect_timeout = "30 s"; heartbeat = "1 s"
 //                 curve = true; server_key = "keys/coupler.key"; allowed_keys = ["keys/fluid.pub", ...]
+//                 fluid_key = "keys/fluid.key", membrane_key = "keys/membrane.key": the secret keys
+//                 `plexus run` gives the participants it starts on this machine
 #pragma once
 #include <filesystem>
 #include <optional>
@@ -39,6 +41,7 @@ struct CouplerScene {
   bool curve = false;
   std::filesystem::path server_key;
   std::vector<std::filesystem::path> allowed_keys;
+  std::filesystem::path fluid_key, membrane_key;  // for `plexus run`; empty: not given
   // Which participants the scene needs.
   bool has_fluid = false, has_cells = false;
 };
