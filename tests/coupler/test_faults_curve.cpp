@@ -21,13 +21,10 @@ void write_key_pair(const fs::path& secret, const transport::CurveKeyPair& keys)
   transport::write_key_file(secret.string() + ".pub", keys.public_key, "public key");
 }
 
-TEST(CurveCoupledRun, AllowedFluidRunsUnknownKeyIsRefused) {
-  const fs::path dir = fresh_directory("curve-coupled");
-  write_key_pair(dir / "coupler.key", transport::generate_curve_keypair());
-  write_key_pair(dir / "fluid.key", transport::generate_curve_keypair());
-  write_key_pair(dir / "stranger.key", transport::generate_curve_keypair());
-  // Plane Poiseuille flow (configs/channel_poiseuille.toml, shortened), fluid only.
-  std::ofstream(dir / "scene.toml") << R"([scene]
+// Plane Poiseuille flow (configs/channel_poiseuille.toml, shortened), fluid only, CURVE on with
+// the fluid's public key allowed. The [coupling] section comes last, so keys can be appended.
+std::string curve_channel_scene() {
+  return R"([scene]
 name = "curve-channel"
 [domain]
 dx = "1 um"
@@ -53,6 +50,14 @@ curve = true
 server_key = "coupler.key"
 allowed_keys = ["fluid.key.pub"]
 )";
+}
+
+TEST(CurveCoupledRun, AllowedFluidRunsUnknownKeyIsRefused) {
+  const fs::path dir = fresh_directory("curve-coupled");
+  write_key_pair(dir / "coupler.key", transport::generate_curve_keypair());
+  write_key_pair(dir / "fluid.key", transport::generate_curve_keypair());
+  write_key_pair(dir / "stranger.key", transport::generate_curve_keypair());
+  std::ofstream(dir / "scene.toml") << curve_channel_scene();
   const std::string endpoint = "ipc://" + (dir / "coupler.sock").string();
   Child coupler({program("plexus-coupler").string(), "--scene", (dir / "scene.toml").string(), "--out",
                  (dir / "run").string(), "--endpoint", endpoint},
@@ -85,28 +90,7 @@ TEST(CurveCoupledRun, LauncherGivesTheParticipantsTheirKeys) {
   const fs::path dir = fresh_directory("curve-launcher");
   write_key_pair(dir / "coupler.key", transport::generate_curve_keypair());
   write_key_pair(dir / "fluid.key", transport::generate_curve_keypair());
-  const std::string scene = R"([domain]
-dx = "1 um"
-size = ["16 um", "4 um", "10 um"]
-[geometry]
-shape = "box"
-[boundaries]
-x = "inlet-outlet"
-y = "periodic"
-z = "walls"
-peak_velocity = "60 um/s"
-[fluid]
-lattice = "D3Q19"
-density = "1025 kg/m^3"
-viscosity = "1.2 mPa*s"
-tau = 1.0
-[time]
-steps = 20
-[coupling]
-curve = true
-server_key = "coupler.key"
-allowed_keys = ["fluid.key.pub"]
-)";
+  const std::string scene = curve_channel_scene();
   std::ofstream(dir / "without_key.toml") << scene;
   std::ofstream(dir / "with_key.toml") << scene << "fluid_key = \"fluid.key\"\n";
   const fs::path plexus = program("plexus");
