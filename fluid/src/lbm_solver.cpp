@@ -1,20 +1,27 @@
-// Lattice Boltzmann solver on the fluid cells only, with AA-pattern streaming in place.
+// Lattice Boltzmann solver on the fluid cells' bricks only, with AA-pattern streaming in place.
 //
-// Storage: one array of populations, structure of arrays, f[i * stride + cell] over the n
-// fluid cells (solid cells are neither stored nor updated), one table link[i * stride + cell]:
-// the storage index of the population pair (cell, cell + c_i) — for a fluid neighbour
-// (cell + c_i, i); for a bounce-back link (cell, opposite(i)).
+// Storage: bricks of kernels::lanes cells along x (lbm_sweep.hpp). A brick holding a fluid cell
+// is a fluid brick; the bricks next to a fluid brick (26 neighbours, one brick beyond the box
+// on every side) are stored too, as ghost slots; every other brick (solid away from the flow) is
+// neither stored nor updated. One array of populations, structure of arrays, f[i * stride +
+// slot], slot = 8 * (storage number of the brick) + (x mod 8).
 //
 // AA pattern (Bailey, Myre, Walsh, Lilja & Saar, ICPP 2009, "Accelerating lattice Boltzmann
 // fluid flow simulations using graphics processors", sec. 4):
-//   even step: read f_i at (cell, i), collide, write f*_i to (cell, opposite(i)) — all local;
-//   odd step:  read f_i at link[opposite(i)], collide, write f*_i to link[i].
-// Each step reads and writes the same Q locations per cell, so a step moves 2 Q 8 bytes of
-// populations (432 B for D3Q27, 304 B for D3Q19) with no write-allocate traffic, plus Q 4
-// bytes of link table on odd steps only. The link table makes halfway bounce-back implicit
-// (Ladd, J. Fluid Mech. 271, 285 (1994)): after either step the population bounced back at
-// a wall link of direction i sits at (cell, opposite(i)), where the moving-wall correction
-// and the outlet copy act.
+//   even step: read f_i at (i, x), collide, write f*_i to (opposite(i), x) — all local;
+//   odd step:  read f_i at (opposite(i), x - c_i), collide, write f*_i to (i, x + c_i).
+// Each step reads and writes the same Q slots per cell, so a step moves 2 Q 8 bytes of
+// populations per cell (432 B for D3Q27, 304 B for D3Q19) with no write-allocate traffic.
+// The slot (i, x + c_i) belongs to the link (x, i) alone. Where x + c_i is not a fluid cell, the
+// link's slot is a ghost, and one copy after each sweep closes the link:
+//   halfway bounce-back (Ladd, J. Fluid Mech. 271, 285 (1994)), for solid cells, walls, moving
+//   walls and the inlet: after an even step (i, x + c_i) <- (opposite(i), x) + delta, after an
+//   odd step (opposite(i), x) <- (i, x + c_i) + delta, so f_opp(i)(x, t + 1) = f*_i(x, t) + delta;
+//   periodic faces: (i, x + c_i) <- (i, image) after an even step, (i, image) <- (i, x + c_i)
+//   after an odd one, image = x + c_i wrapped into the box.
+// No copy's source is another's destination, and every source is written by a fluid cell, so the
+// copies run in any order, and the values computed in the solid lanes of fluid bricks never reach
+// a fluid cell.
 #include <cmath>
 #include <cstring>
 #include <new>
@@ -51,9 +58,7 @@ std::string num(double v) {
   return b;
 }
 
-// Moving-wall bounce-back (Ladd, J. Fluid Mech. 271, 285 (1994)), with the mean density rho0:
-// f_opp(i)(x, t+1) = f*_i(x, t) - 2 w_i rho0 (c_i . u_w) / cs2, added at storage index pop.
-// Storage of the populations and the link table: aligned to 2 MiB and, on Linux, backed by
+// Storage of the populations: aligned to 2 MiB and, on Linux, backed by
 // transparent huge pages where the system allows them (madvise mode). A sweep walks Q (odd
 // steps: 2 Q) streams, each over up to three z-planes at once: with 4 KiB pages that is more
 // pages than the first-level TLB holds. The alignment also puts every block of
@@ -78,8 +83,10 @@ struct HugePageAllocator {
   bool operator==(const HugePageAllocator<U>&) const { return true; }
 };
 
-struct WallLink {
-  std::uint32_t pop;
+// A link from a fluid cell to a ghost slot, closed after each sweep (see the top of this file):
+// after an even step f[ghost] = f[partner] + delta, after an odd step f[partner] = f[ghost] + delta.
+struct Link {
+  std::size_t ghost, partner;
   double delta;
 };
 
@@ -149,26 +156,14 @@ class LbmSolver final : public FluidSolver {
  public:
   LbmSolver(const Geometry& geometry, const FluidParams& params)
       : geo_(geometry), params_(params), relax_(kernels::relaxation(params.tau, params.magic)) {
-    const std::size_t cells = geo_.cell_count();
-    dense_to_fluid_.assign(cells, -1);
-    for (std::size_t k = 0; k < cells; ++k)
-      if (!geo_.solid[k]) {
-        dense_to_fluid_[k] = static_cast<std::int32_t>(fluid_to_dense_.size());
-        fluid_to_dense_.push_back(static_cast<std::int64_t>(k));
-      }
-    n_ = fluid_to_dense_.size();
-    if (n_ == 0) throw Error("fluid geometry: every cell is solid", "check the mask (0 = fluid, 1 = solid)");
-    // The Q arrays are padded so that they do not start a multiple of 4 KiB apart: equal
-    // low address bits in 27 concurrent streams alias in the caches and the load-store unit.
-    stride_ = (n_ + 7) / 8 * 8 + 16;
-    if (stride_ * L::q >= kernels::split_tag)
-      throw Error("fluid geometry: " + std::to_string(n_) + " fluid cells exceed the 31-bit link table",
-                  "coarsen the grid or split the domain into blocks");
     has_body_force_ = params_.body_force[0] != 0 || params_.body_force[1] != 0 || params_.body_force[2] != 0;
-    build_links();
+    build_bricks();
     f_.resize(stride_ * L::q);
-    for (std::size_t x = 0; x < n_; ++x) set_equilibrium(static_cast<std::int32_t>(x), params_.rho0, {0, 0, 0});
-    force_.resize(n_);
+    for (int i = 0; i < L::q; ++i)  // ghosts and solid lanes: finite values, at rest
+      std::fill(f_.begin() + i * stride_, f_.begin() + (i + 1) * stride_, L::w[i] * params_.rho0);
+    for (std::int32_t cell : fluid_slots_) set_equilibrium(cell, params_.rho0, {0, 0, 0});
+    force_.resize(stride_);
+    build_links();
   }
 
   void step() override {
@@ -176,7 +171,6 @@ class LbmSolver final : public FluidSolver {
       sweep<true>();
     else
       sweep<false>();
-    for (const WallLink& w : wall_links_) f_[w.pop] += w.delta;
     ++steps_;
     for (const OutletCell& o : outlet_cells_) apply_outlet(o);
   }
@@ -184,12 +178,11 @@ class LbmSolver final : public FluidSolver {
   std::int64_t steps_done() const override { return steps_; }
   const Geometry& geometry() const override { return geo_; }
   const FluidParams& params() const override { return params_; }
-  std::size_t fluid_cells() const override { return n_; }
-  const std::int32_t* fluid_index() const override { return dense_to_fluid_.data(); }
+  std::size_t fluid_cells() const override { return fluid_slots_.size(); }
+  const std::int32_t* fluid_index() const override { return dense_to_slot_.data(); }
   std::array<int, 3> coordinates(std::int32_t cell) const override {
-    const std::int64_t k = fluid_to_dense_[cell];
-    return {static_cast<int>(k % geo_.nx), static_cast<int>((k / geo_.nx) % geo_.ny),
-            static_cast<int>(k / (static_cast<std::int64_t>(geo_.nx) * geo_.ny))};
+    const std::array<int, 3> b = brick_position(static_cast<std::size_t>(cell) / kernels::lanes);
+    return {kernels::lanes * b[0] + cell % kernels::lanes, b[1], b[2]};
   }
   ForceField& force_field() override { return force_; }
 
@@ -205,10 +198,10 @@ class LbmSolver final : public FluidSolver {
 
   std::vector<double> velocity_field() const override {
     std::vector<double> u(3 * geo_.cell_count(), 0.0);
-#pragma omp parallel for schedule(static) if (n_ >= parallel_threshold)
-    for (std::size_t x = 0; x < n_; ++x) {
-      const kernels::Moments m = cell_moments(static_cast<std::int32_t>(x));
-      double* out = &u[3 * fluid_to_dense_[x]];
+#pragma omp parallel for schedule(static) if (fluid_cells() >= parallel_threshold)
+    for (std::size_t k = 0; k < fluid_slots_.size(); ++k) {
+      const kernels::Moments m = cell_moments(fluid_slots_[k]);
+      double* out = &u[3 * dense_index(fluid_slots_[k])];
       out[0] = m.u[0];
       out[1] = m.u[1];
       out[2] = m.u[2];
@@ -218,15 +211,18 @@ class LbmSolver final : public FluidSolver {
 
   std::vector<double> density_field() const override {
     std::vector<double> rho(geo_.cell_count(), 0.0);
-#pragma omp parallel for schedule(static) if (n_ >= parallel_threshold)
-    for (std::size_t x = 0; x < n_; ++x) rho[fluid_to_dense_[x]] = cell_moments(static_cast<std::int32_t>(x)).rho;
+#pragma omp parallel for schedule(static) if (fluid_cells() >= parallel_threshold)
+    for (std::size_t k = 0; k < fluid_slots_.size(); ++k)
+      rho[dense_index(fluid_slots_[k])] = cell_moments(fluid_slots_[k]).rho;
     return rho;
   }
 
+  // The populations the next step reads, of the fluid cells only (ghost slots hold copies).
   double total_mass() const override {
     double mass = 0;
-#pragma omp parallel for reduction(+ : mass) schedule(static) if (n_ >= parallel_threshold)
-    for (std::size_t k = 0; k < f_.size(); ++k) mass += f_[k];
+#pragma omp parallel for reduction(+ : mass) schedule(static) if (fluid_cells() >= parallel_threshold)
+    for (std::size_t k = 0; k < fluid_slots_.size(); ++k)
+      for (int i = 0; i < L::q; ++i) mass += f_[read_index(fluid_slots_[k], i)];
     return mass;
   }
 
@@ -238,7 +234,7 @@ class LbmSolver final : public FluidSolver {
     double q = 0;
     for (int z = 0; z < geo_.nz; ++z)
       for (int y = 0; y < geo_.ny; ++y) {
-        const std::int32_t cell = dense_to_fluid_[geo_.index(x, y, z)];
+        const std::int32_t cell = dense_to_slot_[geo_.index(x, y, z)];
         if (cell >= 0) {
           const kernels::Moments m = cell_moments(cell);
           q += m.rho * m.u[0];
@@ -248,28 +244,28 @@ class LbmSolver final : public FluidSolver {
   }
 
   std::optional<Instability> check_stability() const override {
-    double worst = 0;
-    std::int32_t worst_cell = -1;
-    bool not_finite = false;
-    for (std::size_t x = 0; x < n_ && !not_finite; ++x) {
-      const kernels::Moments m = cell_moments(static_cast<std::int32_t>(x));
+    // The worst cell: the first non-finite one, else the largest Mach number (index order, so
+    // that every thread count names the same cell).
+    struct Worst {
+      double mach = 0;
+      std::size_t k = SIZE_MAX;
+      bool not_finite = false;
+    };
+    Worst worst;
+#pragma omp declare reduction(worse : Worst : omp_out = worse(omp_out, omp_in)) initializer(omp_priv = Worst{})
+#pragma omp parallel for reduction(worse : worst) schedule(static) if (fluid_cells() >= parallel_threshold)
+    for (std::size_t k = 0; k < fluid_slots_.size(); ++k) {
+      const kernels::Moments m = cell_moments(fluid_slots_[k]);
       const double mach = std::sqrt(m.u[0] * m.u[0] + m.u[1] * m.u[1] + m.u[2] * m.u[2]) / cs;
-      if (!std::isfinite(m.rho) || !std::isfinite(mach)) {
-        not_finite = true;
-        worst_cell = static_cast<std::int32_t>(x);
-        worst = std::numeric_limits<double>::quiet_NaN();
-      } else if (mach > worst) {
-        worst = mach;
-        worst_cell = static_cast<std::int32_t>(x);
-      }
+      worst = worse(worst, Worst{mach, k, !std::isfinite(m.rho) || !std::isfinite(mach)});
     }
-    if (!not_finite && !(worst > params_.mach_limit)) return std::nullopt;
+    if (!worst.not_finite && !(worst.mach > params_.mach_limit)) return std::nullopt;
     Instability s;
     s.step = steps_;
-    s.cell = coordinates(worst_cell);
-    s.value = worst;
-    s.cause = not_finite ? "density or velocity is NaN"
-                         : "local Mach number " + num(worst) + " > limit " + num(params_.mach_limit);
+    s.cell = coordinates(fluid_slots_[worst.k]);
+    s.value = worst.not_finite ? std::numeric_limits<double>::quiet_NaN() : worst.mach;
+    s.cause = worst.not_finite ? "density or velocity is NaN"
+                               : "local Mach number " + num(worst.mach) + " > limit " + num(params_.mach_limit);
     s.fix = "lower the inlet velocity or the driving force, refine the grid (smaller dx), or raise tau "
             "(now " + num(params_.tau) + ")";
     return s;
@@ -287,10 +283,41 @@ class LbmSolver final : public FluidSolver {
   }
 
  private:
-  // Storage index of the population f_i that the next step reads for cell x.
-  std::size_t read_index(std::size_t x, int i) const {
-    if (steps_ % 2 == 0) return static_cast<std::size_t>(i) * stride_ + x;
-    return link_[static_cast<std::size_t>(L::opposite[i]) * stride_ + x];
+  template <class W>
+  static W worse(const W& a, const W& b) {
+    if (a.not_finite != b.not_finite) return a.not_finite ? a : b;
+    if (a.not_finite) return a.k < b.k ? a : b;
+    if (a.mach != b.mach) return a.mach > b.mach ? a : b;
+    return a.k < b.k ? a : b;
+  }
+
+  // Brick (bx, y, z), bx = -1 .. nbx, y = -1 .. ny, z = -1 .. nz, in the grid of bricks around the box.
+  std::size_t brick_key(int bx, int y, int z) const {
+    return static_cast<std::size_t>(bx + 1) +
+           brick_dims_[0] * (static_cast<std::size_t>(y + 1) + brick_dims_[1] * static_cast<std::size_t>(z + 1));
+  }
+  std::array<int, 3> brick_position(std::size_t brick) const {
+    const std::size_t key = brick_key_[brick];
+    return {static_cast<int>(key % brick_dims_[0]) - 1, static_cast<int>(key / brick_dims_[0] % brick_dims_[1]) - 1,
+            static_cast<int>(key / (brick_dims_[0] * brick_dims_[1])) - 1};
+  }
+  // The slot of cell (x, y, z), x = -1 .. 8 nbx, y = -1 .. ny, z = -1 .. nz, next to a fluid brick.
+  std::size_t slot_at(int x, int y, int z) const {
+    const int bx = x >= 0 ? x / kernels::lanes : -1;
+    return static_cast<std::size_t>(kernels::lanes) * brick_slot_[brick_key(bx, y, z)] +
+           static_cast<std::size_t>(x - kernels::lanes * bx);
+  }
+  std::size_t dense_index(std::int32_t cell) const {
+    const std::array<int, 3> p = coordinates(cell);
+    return geo_.index(p[0], p[1], p[2]);
+  }
+
+  // Storage index of the population f_i that the next step reads for the fluid cell `cell`.
+  std::size_t read_index(std::int32_t cell, int i) const {
+    if (steps_ % 2 == 0) return static_cast<std::size_t>(i) * stride_ + cell;
+    const kernels::BrickRows& b = rows_[fluid_brick_[cell / kernels::lanes]];
+    return static_cast<std::size_t>(L::opposite[i]) * stride_ + b.row[kernels::row_of(-L::c[i][1], -L::c[i][2])] +
+           cell % kernels::lanes - L::c[i][0];
   }
 
   // Body force plus the immersed-boundary force of a cell, or nullptr where both are zero.
@@ -309,7 +336,7 @@ class LbmSolver final : public FluidSolver {
   }
 
   // After the step: f_k(x) = f_k(d) + f_eq_k(rho0, u_d) - f_eq_k(rho_d, u_d) for each k entering
-  // from beyond XMax. The storage slots of x written here belong to x alone (link table).
+  // from beyond XMax. The slots of x written here are read by x alone in the next step.
   void apply_outlet(const OutletCell& o) {
     double fd[L::q];
     for (int i = 0; i < L::q; ++i) fd[i] = f_[read_index(o.donor, i)];
@@ -325,9 +352,8 @@ class LbmSolver final : public FluidSolver {
     return kernels::moments<L>(f, cell_force(cell, g));
   }
 
-  // One collide-and-stream sweep over all fluid cells (the hot loop): blocks of
-  // kernels::lanes cells through the SIMD kernels of lbm_sweep.hpp, each block with or
-  // without forcing as a whole, the last n mod lanes cells through the per-cell kernels.
+  // One collide-and-stream sweep over the fluid bricks (the hot loop) through the SIMD kernels
+  // of lbm_sweep.hpp, each brick with or without forcing as a whole, then the link copies.
   template <bool Even>
   void sweep() {
     if (params_.collision == Collision::BGK)
@@ -338,65 +364,129 @@ class LbmSolver final : public FluidSolver {
 
   template <bool Even, Collision C>
   void sweep() {
-    const kernels::Streaming streaming{f_.data(), link_.data(), run_.data(), split_.data(), stride_,
-                                       n_ / kernels::lanes};
+    using kernels::Forcing;
+    const kernels::Sweep s{f_.data(), stride_};
     const std::uint8_t* const touched = force_.is_touched.data();
     const kernels::BlockForce force{force_.g.data(), {params_.body_force[0], params_.body_force[1], params_.body_force[2]}};
-    const bool body = has_body_force_;
-#pragma omp parallel for schedule(static) if (n_ >= parallel_threshold)
-    for (std::size_t b = 0; b < streaming.blocks; ++b) {
-      std::uint64_t any_touched;  // the lanes flags of the block at once
+    const Forcing untouched = has_body_force_ ? Forcing::Uniform : Forcing::None;
+    const std::size_t bricks = rows_.size();
+#pragma omp parallel for schedule(static) if (fluid_cells() >= parallel_threshold)
+    for (std::size_t b = 0; b < bricks; ++b) {
+      const kernels::BrickRows& rows = rows_[b];
+      std::uint64_t any_touched;  // the lanes flags of the brick at once
       static_assert(kernels::lanes == sizeof any_touched);
-      std::memcpy(&any_touched, touched + b * kernels::lanes, sizeof any_touched);
-      if (body || any_touched != 0)
-        kernels::collide_stream_block<L, C, true, Even>(streaming, b, relax_, force);
-      else
-        kernels::collide_stream_block<L, C, false, Even>(streaming, b, relax_, force);
+      std::memcpy(&any_touched, touched + rows.row[kernels::row_of(0, 0)], sizeof any_touched);
+      switch (any_touched != 0 ? Forcing::Field : untouched) {
+        case Forcing::None:
+          kernels::collide_stream_brick<L, C, Forcing::None, Even>(s, rows, fluid_lanes_[b], relax_, force);
+          break;
+        case Forcing::Uniform:
+          kernels::collide_stream_brick<L, C, Forcing::Uniform, Even>(s, rows, fluid_lanes_[b], relax_, force);
+          break;
+        case Forcing::Field:
+          kernels::collide_stream_brick<L, C, Forcing::Field, Even>(s, rows, fluid_lanes_[b], relax_, force);
+          break;
+      }
     }
     double* const f = f_.data();
-    const std::uint32_t* const link = link_.data();
-    const std::size_t stride = stride_;
-    for (std::size_t x = streaming.blocks * kernels::lanes; x < n_; ++x) {
-      double cell[L::q], g[3];
-      for (int i = 0; i < L::q; ++i) cell[i] = f[Even ? i * stride + x : link[L::opposite[i] * stride + x]];
-      if constexpr (C == Collision::BGK)
-        kernels::collide_bgk<L>(cell, relax_, cell_force(x, g));
+    const std::size_t links = links_.size();
+#pragma omp parallel for schedule(static) if (links >= parallel_threshold)
+    for (std::size_t k = 0; k < links; ++k) {
+      const Link& l = links_[k];
+      if constexpr (Even)
+        f[l.ghost] = f[l.partner] + l.delta;
       else
-        kernels::collide_trt<L>(cell, relax_, cell_force(x, g));
-      for (int i = 0; i < L::q; ++i) f[Even ? L::opposite[i] * stride + x : link[i * stride + x]] = cell[i];
+        f[l.partner] = f[l.ghost] + l.delta;
     }
   }
 
-  // The link table and the boundary lists, from Geometry::solid and Geometry::faces.
+  // The bricks: fluid bricks and their neighbours, numbered along x, then y, then z.
+  void build_bricks() {
+    const int nbx = (geo_.nx + kernels::lanes - 1) / kernels::lanes;
+    brick_dims_ = {static_cast<std::size_t>(nbx) + 2, static_cast<std::size_t>(geo_.ny) + 2,
+                   static_cast<std::size_t>(geo_.nz) + 2};
+    const std::size_t keys = brick_dims_[0] * brick_dims_[1] * brick_dims_[2];
+    std::vector<std::uint8_t> lanes_of(keys, 0), stored(keys, 0);
+    for (int z = 0; z < geo_.nz; ++z)
+      for (int y = 0; y < geo_.ny; ++y)
+        for (int x = 0; x < geo_.nx; ++x)
+          if (!geo_.is_solid(x, y, z))
+            lanes_of[brick_key(x / kernels::lanes, y, z)] |= static_cast<std::uint8_t>(1u << (x % kernels::lanes));
+    for (int z = 0; z < geo_.nz; ++z)
+      for (int y = 0; y < geo_.ny; ++y)
+        for (int bx = 0; bx < nbx; ++bx)
+          if (lanes_of[brick_key(bx, y, z)])
+            for (int dz = -1; dz <= 1; ++dz)
+              for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) stored[brick_key(bx + dx, y + dy, z + dz)] = 1;
+    brick_slot_.assign(keys, -1);
+    for (std::size_t key = 0; key < keys; ++key)
+      if (stored[key]) {
+        brick_slot_[key] = static_cast<std::int32_t>(brick_key_.size());
+        brick_key_.push_back(key);
+      }
+    if (brick_key_.empty()) throw Error("fluid geometry: every cell is solid", "check the mask (0 = fluid, 1 = solid)");
+    const std::size_t slots = kernels::lanes * brick_key_.size();
+    if (slots + 16 > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
+      throw Error("fluid geometry: " + std::to_string(slots) + " stored cells exceed the 31-bit slot numbers",
+                  "coarsen the grid or split the domain into blocks");
+    // Padded so that the Q arrays do not start a multiple of 4 KiB apart: equal low address bits
+    // in 27 concurrent streams alias in the caches and the load-store unit.
+    stride_ = slots + 16;
+    fluid_brick_.assign(brick_key_.size(), -1);
+    for (std::size_t brick = 0; brick < brick_key_.size(); ++brick) {
+      const std::uint8_t fluid = lanes_of[brick_key_[brick]];
+      if (!fluid) continue;
+      const std::array<int, 3> p = brick_position(brick);
+      kernels::BrickRows r;
+      for (int dz = -1; dz <= 1; ++dz)
+        for (int dy = -1; dy <= 1; ++dy)
+          r.row[kernels::row_of(dy, dz)] =
+              static_cast<std::uint32_t>(kernels::lanes * brick_slot_[brick_key(p[0], p[1] + dy, p[2] + dz)]);
+      fluid_brick_[brick] = static_cast<std::int32_t>(rows_.size());
+      rows_.push_back(r);
+      fluid_lanes_.push_back(fluid);
+    }
+    dense_to_slot_.assign(geo_.cell_count(), -1);
+    for (int z = 0; z < geo_.nz; ++z)
+      for (int y = 0; y < geo_.ny; ++y)
+        for (int x = 0; x < geo_.nx; ++x)
+          if (!geo_.is_solid(x, y, z)) dense_to_slot_[geo_.index(x, y, z)] = static_cast<std::int32_t>(slot_at(x, y, z));
+    for (std::size_t brick = 0; brick < brick_key_.size(); ++brick)
+      for (int l = 0; l < kernels::lanes; ++l)
+        if (lanes_of[brick_key_[brick]] >> l & 1) fluid_slots_.push_back(static_cast<std::int32_t>(kernels::lanes * brick + l));
+  }
+
+  // The links of fluid cells to anything but a fluid cell, and the outlet cells.
   void build_links() {
-    link_.resize(stride_ * L::q);
     const int size[3] = {geo_.nx, geo_.ny, geo_.nz};
-    for (std::size_t x = 0; x < n_; ++x) {
-      const std::array<int, 3> p = coordinates(static_cast<std::int32_t>(x));
-      for (int i = 0; i < L::q; ++i) {
-        const std::size_t bounce = static_cast<std::size_t>(L::opposite[i]) * stride_ + x;
-        int t[3];
+    for (std::int32_t cell : fluid_slots_) {
+      const std::array<int, 3> p = coordinates(cell);
+      for (int i = 1; i < L::q; ++i) {
+        int t[3], image[3];
         BoundaryKind crossed = BoundaryKind::Periodic;
+        bool beyond = false;
         for (int a = 0; a < 3; ++a) {
-          t[a] = p[a] + L::c[i][a];
+          t[a] = image[a] = p[a] + L::c[i][a];
           if (t[a] >= 0 && t[a] < size[a]) continue;
+          beyond = true;
           const FaceBoundary& face = geo_.faces[2 * a + (t[a] < 0 ? 0 : 1)];
           if (face.kind == BoundaryKind::Periodic) {
-            t[a] = (t[a] + size[a]) % size[a];
+            image[a] = (t[a] + size[a]) % size[a];
             continue;
           }
           // A link through an edge or corner of the box takes the strictest face: walls, then
           // the inlet (so the inlet carries sum peak * profile less its corner links), then the
-          // outlet (which overwrites every population entering its plane anyway).
+          // outlet (whose populations apply_outlet() overwrites after the copies).
           if (crossed == BoundaryKind::Periodic || rank(face.kind) < rank(crossed)) crossed = face.kind;
         }
-        if (crossed == BoundaryKind::Periodic) {
-          const std::int32_t target = dense_to_fluid_[geo_.index(t[0], t[1], t[2])];
-          link_[static_cast<std::size_t>(i) * stride_ + x] =
-              static_cast<std::uint32_t>(target >= 0 ? static_cast<std::size_t>(i) * stride_ + target : bounce);
+        const bool fluid_image = crossed == BoundaryKind::Periodic && !geo_.is_solid(image[0], image[1], image[2]);
+        if (!beyond && fluid_image) continue;  // streams inside the sweep
+        const std::size_t ghost = static_cast<std::size_t>(i) * stride_ + slot_at(t[0], t[1], t[2]);
+        if (fluid_image) {
+          links_.push_back({ghost, static_cast<std::size_t>(i) * stride_ + slot_at(image[0], image[1], image[2]), 0.0});
           continue;
         }
-        link_[static_cast<std::size_t>(i) * stride_ + x] = static_cast<std::uint32_t>(bounce);
         std::array<double, 3> uw{0, 0, 0};
         if (crossed == BoundaryKind::MovingWall) {
           const int a = which_face_axis(p, i, BoundaryKind::MovingWall);
@@ -404,19 +494,19 @@ class LbmSolver final : public FluidSolver {
         } else if (crossed == BoundaryKind::VelocityInlet) {
           // Velocity bounce-back with the profile value of the cell the link leaves.
           uw[0] = geo_.face(Face::XMin).peak_velocity * geo_.inlet_profile[p[1] + geo_.ny * p[2]];
-        } else if (crossed == BoundaryKind::Outlet) {
-          continue;  // the slot is overwritten by apply_outlet()
         }
+        // Moving-wall bounce-back (Ladd 1994) with the mean density rho0:
+        // f_opp(i)(x, t+1) = f*_i(x, t) - 2 w_i rho0 (c_i . u_w) / cs2.
         const double cu = L::c[i][0] * uw[0] + L::c[i][1] * uw[1] + L::c[i][2] * uw[2];
-        if (cu != 0) wall_links_.push_back({static_cast<std::uint32_t>(bounce), -2.0 * L::w[i] * params_.rho0 * cu / cs2});
+        links_.push_back({ghost, static_cast<std::size_t>(L::opposite[i]) * stride_ + cell,
+                          -2.0 * L::w[i] * params_.rho0 * cu / cs2});
       }
     }
-    kernels::build_run_table(link_.data(), L::q, stride_, n_ / kernels::lanes, run_, split_);
     if (geo_.face(Face::XMax).kind != BoundaryKind::Outlet) return;
     for (int z = 0; z < geo_.nz; ++z)
       for (int y = 0; y < geo_.ny; ++y) {
-        const std::int32_t cell = dense_to_fluid_[geo_.index(geo_.nx - 1, y, z)];
-        const std::int32_t donor = dense_to_fluid_[geo_.index(geo_.nx - 2, y, z)];
+        const std::int32_t cell = dense_to_slot_[geo_.index(geo_.nx - 1, y, z)];
+        const std::int32_t donor = dense_to_slot_[geo_.index(geo_.nx - 2, y, z)];
         if (cell >= 0 && donor >= 0) outlet_cells_.push_back({cell, donor});
       }
   }
@@ -446,15 +536,17 @@ class LbmSolver final : public FluidSolver {
   FluidParams params_;
   kernels::Relaxation relax_;
   bool has_body_force_ = false;
-  std::size_t n_ = 0;       // fluid cells
-  std::size_t stride_ = 0;  // distance between the arrays of two directions, >= n_
-  std::vector<std::int32_t> dense_to_fluid_;
-  std::vector<std::int64_t> fluid_to_dense_;
+  std::array<std::size_t, 3> brick_dims_{};   // the grid of bricks around the box
+  std::vector<std::int32_t> brick_slot_;       // brick_key -> storage number of the brick, -1 not stored
+  std::vector<std::size_t> brick_key_;         // storage number -> brick_key
+  std::vector<std::int32_t> fluid_brick_;      // storage number -> index into rows_, -1 for ghost bricks
+  std::vector<kernels::BrickRows> rows_;       // the fluid bricks
+  std::vector<std::uint8_t> fluid_lanes_;      // per fluid brick: bit l set for a fluid lane
+  std::vector<std::int32_t> dense_to_slot_;    // fluid_index()
+  std::vector<std::int32_t> fluid_slots_;      // the fluid cells' slots, in storage order
+  std::size_t stride_ = 0;                     // distance between the arrays of two directions
   std::vector<double, HugePageAllocator<double>> f_;
-  std::vector<std::uint32_t, HugePageAllocator<std::uint32_t>> link_;
-  std::vector<std::uint32_t, HugePageAllocator<std::uint32_t>> run_;  // kernels::Streaming::run
-  std::vector<kernels::SplitRun> split_;                               // kernels::Streaming::split
-  std::vector<WallLink> wall_links_;
+  std::vector<Link> links_;
   std::vector<OutletCell> outlet_cells_;
   ForceField force_;
   std::int64_t steps_ = 0;

@@ -33,15 +33,16 @@ TEST(LbmConservation, MassIsConservedWithClosedWalls) {
       p.tau = 0.7;
       p.body_force = {1e-5, -2e-5, 0};
       auto s = make_solver(geo, p);
+      const std::int32_t pushed = s->fluid_index()[geo.index(7, 1, 0)];
       const double m0 = s->total_mass();
       for (int t = 0; t < 300; ++t) {
-        s->force_field().add(17, 1e-4, 0, 2e-4);
+        s->force_field().add(pushed, 1e-4, 0, 2e-4);
         s->step();
         s->force_field().clear();
       }
       // Round-off: a few ulp of the mass per step (sum of the weights, of the forcing terms).
       EXPECT_NEAR(s->total_mass(), m0, 300 * 1e-15 * m0);
-      EXPECT_GT(std::abs(s->velocity(17)[0]), 1e-5);  // the flow did move
+      EXPECT_GT(std::abs(s->velocity(pushed)[0]), 1e-5);  // the flow did move
     }
   }
 }
@@ -199,7 +200,7 @@ TEST(LbmStability, DetectorNamesStepAndCellOfAnUnstableRun) {
   // A NaN anywhere is reported as such.
   auto t = make_solver(geo, FluidParams{});
   EXPECT_FALSE(t->check_stability().has_value());
-  t->set_equilibrium(5, std::numeric_limits<double>::quiet_NaN(), {0, 0, 0});
+  t->set_equilibrium(t->fluid_index()[geo.index(0, 5, 0)], std::numeric_limits<double>::quiet_NaN(), {0, 0, 0});
   const std::optional<Instability> nan = t->check_stability();
   ASSERT_TRUE(nan.has_value());
   EXPECT_EQ(nan->cell[1], 5);

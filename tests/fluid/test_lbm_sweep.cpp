@@ -1,16 +1,15 @@
 // The SIMD collide-and-stream sweep (lbm_sweep.hpp) against the per-cell reference kernels
-// (lbm_kernels.hpp) on a random state, for every lattice, collision, with and without force,
-// on both AA parities. The odd step streams through a random link table that is valid for
-// the AA pattern (each cell owns its Q slots: a permutation per direction pair, the inverse
-// for the opposite direction), with runs of consecutive targets, split runs and gathered
-// blocks mixed.
+// (lbm_kernels.hpp) on a random state, for every lattice, collision and forcing, on both AA
+// parities, for bricks of fluid cells only and bricks with solid lanes. Each brick streams with
+// nine random rows of bricks (the odd step reads and writes the neighbours of lane 0 and lane 7
+// in the bricks before and after a row's brick), so every lane shift of every direction is
+// checked against the slot the reference computes cell by cell.
 // The two kernels order their floating-point operations differently: agreement to 1e-14
 // relative to the populations (tens of ulps) is round-off.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
-#include <numeric>
 #include <random>
 #include <vector>
 
@@ -19,110 +18,75 @@
 namespace plexus::fluid {
 namespace {
 
+using kernels::Forcing;
 using kernels::lanes;
 
-template <class L>
-struct State {
-  std::size_t blocks, n, stride;
-  std::vector<double> f, g;
-  std::vector<std::uint32_t> link, run;
-  std::vector<kernels::SplitRun> split;
-};
+constexpr std::size_t bricks = 40;
+constexpr std::size_t stride = bricks * lanes + 16;
 
-// Populations near equilibrium at rho ~ 1, |u| ~ 0.05, force density ~ 1e-3, and a link table
-// whose permutations keep runs of lanes consecutive cells for half of the blocks.
-template <class L>
-State<L> random_state(std::size_t blocks, std::mt19937& rng) {
-  State<L> s;
-  s.blocks = blocks;
-  s.n = blocks * lanes;
-  s.stride = s.n + 16;
-  std::uniform_real_distribution<double> unit(-1.0, 1.0);
-  s.f.assign(s.stride * L::q, 0.0);
-  for (std::size_t x = 0; x < s.n; ++x) {
-    const double u[3] = {0.05 * unit(rng), 0.05 * unit(rng), 0.05 * unit(rng)};
-    for (int i = 0; i < L::q; ++i)
-      s.f[i * s.stride + x] = kernels::equilibrium<L>(i, 1.0 + 0.01 * unit(rng), u) * (1.0 + 0.05 * unit(rng));
-  }
-  s.g.resize(3 * s.n);
-  for (double& v : s.g) v = 1e-3 * unit(rng);
-  s.link.assign(s.stride * L::q, 0);
-  for (std::size_t x = 0; x < s.n; ++x) s.link[x] = static_cast<std::uint32_t>(x);  // rest: stays
-  for (int i = 1; i < L::q; ++i) {
-    const int o = L::opposite[i];
-    if (o < i) continue;
-    // Block-wise: runs of consecutive targets shifted by 1 or 2 cells (misaligned, as the
-    // neighbours of a fluid row; the last block wraps: a split run), or aligned blocks; in the
-    // first half of the blocks these are permuted, every other one with its lanes shuffled
-    // (element by element) or rotated (a split run). The second half keeps blocks of runs.
-    const int shift = i % 3;
-    std::vector<std::uint32_t> target(s.n), block_order(blocks);
-    std::iota(block_order.begin(), block_order.end(), 0u);
-    if (shift == 0) std::shuffle(block_order.begin(), block_order.begin() + blocks / 2, rng);
-    for (std::size_t b = 0; b < blocks; ++b) {
-      std::vector<std::uint32_t> lane(lanes);
-      std::iota(lane.begin(), lane.end(), 0u);
-      const bool irregular = shift == 0 && b < blocks / 2;
-      if (irregular && b % 2) std::shuffle(lane.begin(), lane.end(), rng);
-      if (irregular && b % 4 == 2) std::rotate(lane.begin(), lane.begin() + 3, lane.end());
-      for (int l = 0; l < lanes; ++l) target[b * lanes + l] = (block_order[b] * lanes + lane[l] + shift) % s.n;
-    }
-    for (std::size_t x = 0; x < s.n; ++x) {
-      s.link[i * s.stride + x] = static_cast<std::uint32_t>(i * s.stride + target[x]);
-      s.link[o * s.stride + target[x]] = static_cast<std::uint32_t>(o * s.stride + x);
-    }
-  }
-  kernels::build_run_table(s.link.data(), L::q, s.stride, blocks, s.run, s.split);
-  return s;
+// Storage index of f_i read (write = false) or written by lane l of the brick with rows r.
+template <class L, bool Even>
+std::size_t slot(const kernels::BrickRows& r, int i, int l, bool write) {
+  const int o = L::opposite[i];
+  if (Even) return (write ? o : i) * stride + r.row[kernels::row_of(0, 0)] + l;
+  const int sign = write ? 1 : -1;
+  return (write ? i : o) * stride + r.row[kernels::row_of(sign * L::c[i][1], sign * L::c[i][2])] + l +
+         sign * L::c[i][0];
 }
 
-template <class L, Collision C, bool Forced, bool Even>
-void expect_sweep_matches_reference(std::mt19937& rng) {
-  State<L> s = random_state<L>(24, rng);
-  // Odd steps take all three paths: blocks of vector runs, split blocks of masked runs, and
-  // in those directions element by element.
-  std::size_t run_blocks = 0;
-  for (std::size_t b = 0; b < s.blocks; ++b) run_blocks += s.run[b * L::q] < kernels::split_tag;
-  ASSERT_GT(run_blocks, 0u);
-  ASSERT_LT(run_blocks, s.blocks);
-  ASSERT_TRUE(std::any_of(s.split.begin(), s.split.end(), [](const kernels::SplitRun& r) { return r.mask[0] == 0; }));
-  ASSERT_TRUE(std::any_of(s.split.begin(), s.split.end(), [](const kernels::SplitRun& r) { return r.mask[1] != 0; }));
-  const kernels::Relaxation r = kernels::relaxation(0.73, 3.0 / 16.0);
-  const kernels::BlockForce force{s.g.data(), {2e-4, -1e-4, 3e-4}};
-
-  const std::vector<double> initial = s.f;
-  std::vector<double> reference = s.f;
-  for (std::size_t x = 0; x < s.n; ++x) {
-    double cell[L::q], g[3];
+template <class L, Collision C, Forcing F, bool Even>
+void expect_brick_matches_reference(std::uint8_t fluid_lanes, std::mt19937& rng) {
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  std::vector<double> f(stride * L::q), field(3 * stride);
+  for (std::size_t x = 0; x < stride; ++x) {
+    const double u[3] = {0.05 * unit(rng), 0.05 * unit(rng), 0.05 * unit(rng)};
     for (int i = 0; i < L::q; ++i)
-      cell[i] = reference[Even ? i * s.stride + x : s.link[L::opposite[i] * s.stride + x]];
-    for (int a = 0; a < 3; ++a) g[a] = force.body[a] + s.g[3 * x + a];
+      f[i * stride + x] = kernels::equilibrium<L>(i, 1.0 + 0.01 * unit(rng), u) * (1.0 + 0.05 * unit(rng));
+  }
+  for (double& v : field) v = 1e-3 * unit(rng);
+  // Rows anywhere but the first and last brick, so that the bricks before and after exist.
+  kernels::BrickRows rows;
+  for (std::uint32_t& r : rows.row) r = static_cast<std::uint32_t>(lanes * (1 + rng() % (bricks - 2)));
+  const kernels::Relaxation relax = kernels::relaxation(0.73, 3.0 / 16.0);
+  const kernels::BlockForce force{field.data(), {2e-4, -1e-4, 3e-4}};
+
+  const std::vector<double> initial = f;
+  std::vector<double> reference = f;
+  for (int l = 0; l < lanes; ++l) {
+    double cell[L::q], g[3];
+    for (int i = 0; i < L::q; ++i) cell[i] = initial[slot<L, Even>(rows, i, l, false)];
+    const std::size_t own = rows.row[kernels::row_of(0, 0)] + l;
+    for (int a = 0; a < 3; ++a) g[a] = force.body[a] + (F == Forcing::Field ? field[3 * own + a] : 0.0);
     if constexpr (C == Collision::BGK)
-      kernels::collide_bgk<L>(cell, r, Forced ? g : nullptr);
+      kernels::collide_bgk<L>(cell, relax, F == Forcing::None ? nullptr : g);
     else
-      kernels::collide_trt<L>(cell, r, Forced ? g : nullptr);
-    for (int i = 0; i < L::q; ++i) reference[Even ? L::opposite[i] * s.stride + x : s.link[i * s.stride + x]] = cell[i];
+      kernels::collide_trt<L>(cell, relax, F == Forcing::None ? nullptr : g);
+    const bool fluid = fluid_lanes >> l & 1;
+    for (int i = 0; i < L::q; ++i) reference[slot<L, Even>(rows, i, l, true)] = fluid ? cell[i] : L::w[i];
   }
 
-  const kernels::Streaming streaming{s.f.data(), s.link.data(), s.run.data(), s.split.data(), s.stride, s.blocks};
-  for (std::size_t b = 0; b < s.blocks; ++b) kernels::collide_stream_block<L, C, Forced, Even>(streaming, b, r, force);
+  kernels::collide_stream_brick<L, C, F, Even>(kernels::Sweep{f.data(), stride}, rows, fluid_lanes, relax, force);
 
   double worst = 0, moved = 0;
-  for (std::size_t k = 0; k < s.f.size(); ++k) {
-    worst = std::max(worst, std::abs(s.f[k] - reference[k]));
+  for (std::size_t k = 0; k < f.size(); ++k) {
+    worst = std::max(worst, std::abs(f[k] - reference[k]));
     moved = std::max(moved, std::abs(initial[k] - reference[k]));
   }
-  EXPECT_LT(worst, 1e-14) << L::name << (C == Collision::BGK ? " BGK" : " TRT") << (Forced ? " forced" : "")
-                          << (Even ? " even" : " odd") << " step";
+  EXPECT_LT(worst, 1e-14) << L::name << (C == Collision::BGK ? " BGK" : " TRT") << " forcing " << int(F)
+                          << (Even ? " even" : " odd") << " step, fluid lanes " << int(fluid_lanes);
   EXPECT_GT(moved, 1e-3);  // the step changed the state: the comparison is not of untouched arrays
 }
 
 template <class L, Collision C>
 void expect_all_variants(std::mt19937& rng) {
-  expect_sweep_matches_reference<L, C, false, true>(rng);
-  expect_sweep_matches_reference<L, C, false, false>(rng);
-  expect_sweep_matches_reference<L, C, true, true>(rng);
-  expect_sweep_matches_reference<L, C, true, false>(rng);
+  for (std::uint8_t fluid_lanes : {std::uint8_t{0xff}, std::uint8_t{0b10110010}}) {
+    expect_brick_matches_reference<L, C, Forcing::None, true>(fluid_lanes, rng);
+    expect_brick_matches_reference<L, C, Forcing::None, false>(fluid_lanes, rng);
+    expect_brick_matches_reference<L, C, Forcing::Uniform, true>(fluid_lanes, rng);
+    expect_brick_matches_reference<L, C, Forcing::Uniform, false>(fluid_lanes, rng);
+    expect_brick_matches_reference<L, C, Forcing::Field, true>(fluid_lanes, rng);
+    expect_brick_matches_reference<L, C, Forcing::Field, false>(fluid_lanes, rng);
+  }
 }
 
 TEST(LbmSweep, MatchesThePerCellReferenceKernelsToRoundOff) {

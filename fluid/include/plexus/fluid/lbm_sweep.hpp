@@ -1,21 +1,24 @@
-// The fast collide-and-stream sweep: the kernels of lbm_kernels.hpp rewritten to update
-// `lanes` consecutive fluid cells at once, one SIMD lane per cell, over the structure-of-arrays
-// populations f[i * stride + cell]. Same equations, same AA pattern (see lbm_solver.cpp):
-//   even step: read (cell, i), write the post-collision f*_i to (cell, opposite(i));
-//   odd step:  read link[opposite(i) * stride + cell], write f*_i to link[i * stride + cell].
+// The collide-and-stream sweep: the kernels of lbm_kernels.hpp rewritten to update a brick of
+// `lanes` cells at once, one SIMD lane per cell. Same equations, same AA pattern (see
+// lbm_solver.cpp), over the structure-of-arrays populations f[i * stride + slot].
+//
+// Bricks: the cells x = 8 bx .. 8 bx + 7 of one row (y, z) share one brick, stored as one aligned
+// block of `lanes` slots per direction; the bricks of a row are stored consecutively, and every
+// brick next to a brick with fluid is stored (solid and beyond the box: ghost slots, see
+// lbm_solver.cpp). So the slots a brick streams from and to in direction i are always `lanes`
+// consecutive slots of two neighbouring bricks of the row (y + c_iy, z + c_iz), shifted by c_ix:
+//   even step: read f_i at (i, x), write the post-collision f*_i to (opposite(i), x);
+//   odd step:  read f_i at (opposite(i), x - c_i), write f*_i to (i, x + c_i);
+// each an aligned load or two aligned loads and a lane shift, and one store. No direction of any
+// brick needs a gather, a mask or a branch.
 // The velocity loop is unrolled at compile time (for_each_velocity), so c_i . u folds to
-// additions of the components that are non-zero, and every lattice, collision and the
-// with/without-force choice is its own kernel without a branch inside. Results agree with
-// the per-cell reference kernels to round-off (tests/fluid/test_lbm_sweep.cpp).
+// additions of the components that are non-zero, and every lattice, collision and forcing is
+// its own kernel. Results agree with the per-cell reference kernels to round-off
+// (tests/fluid/test_lbm_sweep.cpp).
 #pragma once
 #include <cstddef>
 #include <cstdint>
 #include <utility>
-#include <vector>
-
-#ifdef __AVX512F__
-#include <immintrin.h>
-#endif
 
 #include "plexus/fluid/lattice.hpp"
 #include "plexus/fluid/lbm_kernels.hpp"
@@ -44,12 +47,6 @@ inline Lanes dot_c(const Lanes* v) {
   });
   return s;
 }
-
-// Force density of `lanes` cells, uniform body force plus the immersed-boundary field.
-struct BlockForce {
-  const double* field;  // 3 per fluid cell, zero where untouched (ForceField::g)
-  double body[3];
-};
 
 // Collision of `lanes` cells in place; eqs. and references as in lbm_kernels.hpp.
 template <class L, Collision C, bool Forced>
@@ -101,143 +98,74 @@ inline void collide_block(Lanes (&f)[L::q], const Relaxation& r, const Lanes* g)
   });
 }
 
-// The odd step streams through the link table. Where the lanes targets of every direction of
-// a block are consecutive storage slots (fluid runs along x) the block moves each direction
-// with one vector load or store: run[b * Q + i] is the storage index of lane 0's slot (4 bytes
-// per block and direction). Where a solid, a row end or a periodic wrap breaks a run, the
-// targets still fall into a few runs — the lanes before the break, the bounce-back lanes (the
-// cells' own slots), the lanes after it — and such a block moves every direction as
-// split_parts masked vector loads or stores, without a branch per direction (with pillars
-// about half of the directions are broken, in no predictable order): run[b * Q] is then
-// split_tag + k and split[k * Q + i] describes direction i (16 bytes per block and direction).
-// Only a direction whose targets fall into more than split_parts runs goes element by element.
-inline constexpr int split_parts = 3;
-inline constexpr std::uint32_t split_tag = 0x80000000u;  // run[b * Q] >= split_tag: a split block
+// A brick and the bricks its cells stream with: row[row_of(dy, dz)] is the slot of lane 0 of the
+// brick at (bx, y + dy, z + dz), row_of(0, 0) the brick's own.
+struct BrickRows {
+  std::uint32_t row[9];
+};
+constexpr int row_of(int dy, int dz) { return (dy + 1) + 3 * (dz + 1); }
 
-struct SplitRun {
-  std::int32_t base[split_parts];  // lane l of part k takes slot base[k] + l
-  std::uint8_t mask[split_parts];  // the lanes of part k (0: part unused); all 0: element by element
+struct Sweep {
+  double* __restrict f;  // populations, f[i * stride + slot]
+  std::size_t stride;
 };
 
-struct Streaming {
-  double* __restrict f;                  // populations, f[i * stride + cell]
-  const std::uint32_t* __restrict link;  // link[i * stride + cell], see lbm_solver.cpp
-  const std::uint32_t* __restrict run;   // run[b * Q + i], or split_tag + k in run[b * Q]
-  const SplitRun* __restrict split;      // split[k * Q + i]
-  std::size_t stride, blocks;
+enum class Forcing { None, Uniform, Field };  // no force, the body force alone, body + field
+
+struct BlockForce {
+  const double* field;  // 3 per slot (ForceField::g), zero where untouched
+  double body[3];
 };
 
-// The targets to[0 .. lanes) as runs: the parts, or all masks 0 if they need more.
-inline SplitRun split_run(const std::uint32_t* to) {
-  SplitRun s{};
-  int parts = 0;
-  for (int l = 0; l < lanes; ++l) {
-    const std::int64_t base = std::int64_t(to[l]) - l;
-    int k = 0;
-    while (k < parts && s.base[k] != base) ++k;
-    if (k == parts) {
-      if (parts == split_parts || base < 0) return SplitRun{};
-      s.base[parts++] = static_cast<std::int32_t>(base);
-    }
-    s.mask[k] |= static_cast<std::uint8_t>(1u << l);
-  }
-  // An unused part moves nothing, but its address still enters the load-store unit: point it at
-  // the first part, not at a slot shared by every block (with base 0, two threads contended for
-  // one cache line and every block's empty moves aliased those of the block before).
-  for (int k = parts; k < split_parts; ++k) s.base[k] = s.base[0];
-  return s;
-}
-
-// run and split for the link table link[i * stride + cell] of q directions over `blocks`
-// blocks; storage indices below split_tag (the caller checks q stride < split_tag).
-template <class RunVector, class SplitVector>
-void build_run_table(const std::uint32_t* link, int q, std::size_t stride, std::size_t blocks, RunVector& run,
-                     SplitVector& split) {
-  run.assign(blocks * q, 0);
-  split.clear();
-  std::vector<SplitRun> block(q);
-  for (std::size_t b = 0; b < blocks; ++b) {
-    bool runs = true;
-    for (int i = 0; i < q; ++i) {
-      block[i] = split_run(link + i * stride + b * lanes);
-      runs = runs && block[i].mask[0] == 0xff;
-    }
-    if (runs) {
-      for (int i = 0; i < q; ++i) run[b * q + i] = static_cast<std::uint32_t>(block[i].base[0]);
-    } else {
-      run[b * q] = split_tag + static_cast<std::uint32_t>(split.size() / q);
-      split.insert(split.end(), block.begin(), block.end());
-    }
+// The lanes slots from + s .. from + s + lanes - 1 of a row of bricks, from aligned (s = -1, 0, 1).
+template <int Shift>
+inline Lanes load_shifted(const double* from) {
+  Lanes here;
+  __builtin_memcpy(&here, from, sizeof(Lanes));
+  if constexpr (Shift == 0) {
+    return here;
+  } else {
+    Lanes next;
+    __builtin_memcpy(&next, from + Shift * lanes, sizeof(Lanes));
+    if constexpr (Shift == 1) return __builtin_shufflevector(here, next, 1, 2, 3, 4, 5, 6, 7, 8);
+    else return __builtin_shufflevector(next, here, 7, 8, 9, 10, 11, 12, 13, 14);
   }
 }
 
-// Masked vector moves of a split run (every lane is in one part); a direction that fits no
-// split goes element by element through the link table `at`.
-inline Lanes load_split(const double* f, const SplitRun& s, const std::uint32_t* at) {
-  if (s.mask[0] == 0) [[unlikely]] {
-    Lanes v;
-    for (int l = 0; l < lanes; ++l) v[l] = f[at[l]];
-    return v;
-  }
-#ifdef __AVX512F__
-  __m512d v = _mm512_maskz_loadu_pd(s.mask[0], f + s.base[0]);
-  for (int k = 1; k < split_parts; ++k) v = _mm512_mask_loadu_pd(v, s.mask[k], f + s.base[k]);
-  return v;
-#else
-  Lanes v = Lanes{} + 0.0;
-  for (int k = 0; k < split_parts; ++k)
-    for (int l = 0; l < lanes; ++l)
-      if (s.mask[k] >> l & 1) v[l] = f[s.base[k] + l];
-  return v;
-#endif
-}
-inline void store_split(double* f, const SplitRun& s, const std::uint32_t* at, Lanes v) {
-  if (s.mask[0] == 0) [[unlikely]] {
-    for (int l = 0; l < lanes; ++l) f[at[l]] = v[l];
-    return;
-  }
-#ifdef __AVX512F__
-  for (int k = 0; k < split_parts; ++k) _mm512_mask_storeu_pd(f + s.base[k], s.mask[k], v);
-#else
-  for (int k = 0; k < split_parts; ++k)
-    for (int l = 0; l < lanes; ++l)
-      if (s.mask[k] >> l & 1) f[s.base[k] + l] = v[l];
-#endif
-}
-
-// One block b of `lanes` cells (cells b * lanes .. b * lanes + lanes - 1, all fluid).
+// One brick: fluid_lanes has bit l set where lane l is a fluid cell; the other lanes (solid
+// cells of the brick, cells beyond the box) are computed along and their results replaced by
+// the lattice weights, so that ghost slots hold finite values.
 // Flattened: every lambda and kernel inlined, so the populations stay in vector registers.
-template <class L, Collision C, bool Forced, bool Even>
-[[gnu::flatten]] inline void collide_stream_block(const Streaming& s, std::size_t b, const Relaxation& r, const BlockForce& force) {
-  const std::size_t x0 = b * lanes;
-  const std::uint32_t* const run = s.run + b * L::q;
-  const bool runs = Even || run[0] < split_tag;
-  const SplitRun* const split = s.split + (runs ? 0 : (run[0] - split_tag) * std::size_t(L::q));
+template <class L, Collision C, Forcing F, bool Even>
+[[gnu::flatten]] inline void collide_stream_brick(const Sweep& s, const BrickRows& b, std::uint8_t fluid_lanes,
+                                                  const Relaxation& r, const BlockForce& force) {
+  const std::size_t own = b.row[row_of(0, 0)];
   Lanes p[L::q];
-  if (runs) [[likely]] {
-    for_each_velocity<L::q>([&](auto i) {
-      const std::size_t from = Even ? i * s.stride + x0 : run[L::opposite[i]];
-      __builtin_memcpy(&p[i], s.f + from, sizeof(Lanes));
-    });
-  } else {
-    for_each_velocity<L::q>([&](auto i) {
-      constexpr int o = L::opposite[i];
-      p[i] = load_split(s.f, split[o], s.link + o * s.stride + x0);
-    });
-  }
+  for_each_velocity<L::q>([&](auto i) {
+    constexpr int cx = L::c[i][0], cy = L::c[i][1], cz = L::c[i][2];
+    if constexpr (Even)
+      __builtin_memcpy(&p[i], s.f + i * s.stride + own, sizeof(Lanes));
+    else
+      p[i] = load_shifted<-cx>(s.f + L::opposite[i] * s.stride + b.row[row_of(-cy, -cz)]);
+  });
   Lanes g[3] = {};
-  if constexpr (Forced)
+  if constexpr (F == Forcing::Uniform)
+    for (int a = 0; a < 3; ++a) g[a] = Lanes{} + force.body[a];
+  if constexpr (F == Forcing::Field)
     for (int a = 0; a < 3; ++a)
-      for (int l = 0; l < lanes; ++l) g[a][l] = force.body[a] + force.field[3 * (x0 + l) + a];
-  collide_block<L, C, Forced>(p, r, g);
-  if (runs) [[likely]] {
-    for_each_velocity<L::q>([&](auto i) {
-      const std::size_t to = Even ? L::opposite[i] * s.stride + x0 : run[i];
-      __builtin_memcpy(s.f + to, &p[i], sizeof(Lanes));
-    });
-  } else {
-    for_each_velocity<L::q>([&](auto i) { store_split(s.f, split[i], s.link + i * s.stride + x0, p[i]); });
+      for (int l = 0; l < lanes; ++l) g[a][l] = force.body[a] + force.field[3 * (own + l) + a];
+  collide_block<L, C, F != Forcing::None>(p, r, g);
+  if (fluid_lanes != 0xff) [[unlikely]] {
+    using Mask = long __attribute__((vector_size(lanes * sizeof(long))));
+    const Mask lane_bit = {1, 2, 4, 8, 16, 32, 64, 128};
+    const Mask fluid = (lane_bit & static_cast<long>(fluid_lanes)) != 0;
+    for_each_velocity<L::q>([&](auto i) { p[i] = fluid ? p[i] : Lanes{} + L::w[i]; });
   }
+  for_each_velocity<L::q>([&](auto i) {
+    constexpr int cx = L::c[i][0], cy = L::c[i][1], cz = L::c[i][2];
+    const std::size_t to = Even ? L::opposite[i] * s.stride + own : i * s.stride + b.row[row_of(cy, cz)] + cx;
+    __builtin_memcpy(s.f + to, &p[i], sizeof(Lanes));
+  });
 }
 
 }  // namespace plexus::fluid::kernels
