@@ -50,38 +50,46 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-// Mock fluid: one VELOCITIES per POSITIONS_FORCES received, all zero, then STEP_DONE.
+// The mocks announce streamed steps as plexus-fluid and plexus-membrane do (docs/protocol.md 4.2.1).
+participant::Options streamed() {
+  participant::Options o;
+  o.capabilities.emplace_back(protocol::streamed_steps);
+  return o;
+}
+
+// Mock fluid: one VELOCITIES (all zero) per POSITIONS_FORCES once the one marked then_step is in.
 void mock_fluid(const std::string& endpoint) {
-  participant::Participant link(endpoint, "fluid");
+  participant::Participant link(endpoint, "fluid", streamed());
   link.accept({0, 1e-7, "mock fluid"});
   std::map<std::string, std::vector<double>> velocities;
   for (;;) {
     const protocol::Message m = link.next();
     if (m.type() == MessageType::positions_forces) {
       const auto d = protocol::read_node_data(m);
+      link.wait_released();  // the velocities sent last step are borrowed until released
       velocities[d.origin].assign(d.positions.size(), 0.0);
-    } else if (m.type() == MessageType::step) {
+      if (!d.then_step) continue;
       for (const auto& [origin, u] : velocities)
         link.send(protocol::make_velocities(m.header.step, m.header.time, m.header.dt, u, origin));
-      link.send(protocol::make_step_done(m.header.step + 1, m.header.time + m.header.dt));
     } else if (m.type() == MessageType::bye) {
       return link.finish();
     }
   }
 }
 
-// Mock membrane: constant positions and forces of `nodes` nodes; STEP_DONE on VELOCITIES.
+// Mock membrane: constant positions and forces of `nodes` nodes, sent on STEP (the first step)
+// and in answer to each VELOCITIES.
 void mock_membrane(const std::string& endpoint, std::size_t nodes) {
-  participant::Participant link(endpoint, "membrane/0");
+  participant::Participant link(endpoint, "membrane/0", streamed());
   const std::vector<double> positions(3 * nodes, 1e-6), forces(3 * nodes, 1e-12);
   link.accept({static_cast<std::int64_t>(nodes), 0, "mock membrane"});
   for (;;) {
     const protocol::Message m = link.next();
     if (m.type() == MessageType::step) {
-      link.wait_released();
       link.send(protocol::make_positions_forces(m.header.step, m.header.time, m.header.dt, positions, forces));
-    } else if (m.type() == MessageType::velocities) {
-      link.send(protocol::make_step_done(m.header.step + 1, m.header.time + m.header.dt));
+    } else if (m.type() == MessageType::velocities) {  // moved to X_{n+1}: X_{n+1}, F(X_{n+1})
+      link.send(protocol::make_positions_forces(m.header.step + 1, m.header.time + m.header.dt, m.header.dt,
+                                                positions, forces));
     } else if (m.type() == MessageType::bye) {
       return link.finish();
     }

@@ -10,7 +10,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 VERSION_MAJOR = 1
-VERSION_MINOR = 0
+VERSION_MINOR = 1
+# HELLO capability for streamed steps (docs/protocol.md 4.2.1): a membrane answers VELOCITIES(n) with
+# POSITIONS_FORCES(n+1); the coupler confirms with the WELCOME key of the same name.
+STREAMED_STEPS = "streamed_steps"
 MAGIC = b"PLXS"
 HEADER = struct.Struct("<4sHHHHIQQQdd")  # 56 bytes, docs/protocol.md §3.1
 assert HEADER.size == 56
@@ -258,12 +261,14 @@ def hello(role, software_version, capabilities=()):
                                  "software_version": software_version, "capabilities": "\n".join(capabilities)})
 
 
-def positions_forces(step, time, dt, positions, forces, origin=""):
+def positions_forces(step, time, dt, positions, forces, origin="", then_step=False):
     m = Message("POSITIONS_FORCES", step=step, time=time, dt=dt,
                 fields=[Field("positions", "m", np.asarray(positions, "<f8").reshape(-1, 3)),
                         Field("forces", "N", np.asarray(forces, "<f8").reshape(-1, 3))])
     if origin:
         m.map["origin"] = origin
+    if then_step:
+        m.map["then_step"] = True
     return m
 
 

@@ -323,6 +323,7 @@ class SpringMembrane:
         if welcome.type != "WELCOME":
             raise Refusal(f"expected WELCOME after HELLO, got {welcome.type}; fix: connect to a plexus-coupler")
         self.restart = welcome.map.get("restart")
+        self.streamed = welcome.map.get(pp.STREAMED_STEPS) is True
         try:
             config = tomllib.loads(welcome.map["config"])
         except (KeyError, tomllib.TOMLDecodeError) as e:
@@ -358,7 +359,8 @@ class SpringMembrane:
     def send_forces(self, msg):
         self.link.send(pp.positions_forces(msg.step, msg.time, msg.dt, self.net.x, self.net.forces()))
 
-    # VELOCITIES n: X_{n+1} = X_n + u dt. A new array: the one sent in POSITIONS_FORCES is not copied.
+    # VELOCITIES n: X_{n+1} = X_n + u dt, answered with STEP_DONE(n+1), or with streamed steps by
+    # POSITIONS_FORCES(n+1) (docs/protocol.md 4.2.1). A new array: the one sent is not copied.
     def move(self, msg):
         u = msg.field("velocities").data
         if u.shape != self.net.x.shape:
@@ -369,7 +371,10 @@ class SpringMembrane:
             raise Refusal(f"non-finite node positions after step {msg.step}; fix: lower dt (fluid tau or dx) "
                           "or the moduli")
         self.net.x = x
-        done = pp.step_done(msg.step + 1, msg.time + msg.dt)
+        if self.streamed:
+            done = pp.positions_forces(msg.step + 1, msg.time + msg.dt, msg.dt, self.net.x, self.net.forces())
+        else:
+            done = pp.step_done(msg.step + 1, msg.time + msg.dt)
         done.map["compute_s"] = time.monotonic() - self.started - self.waiting
         self.link.send(done)
 
@@ -432,7 +437,7 @@ def main():
     if not re.fullmatch(r"membrane/\d+", args.role):
         parser.error(f"--role {args.role}: a membrane role is membrane/<index>, e.g. membrane/0")
     link = Link(args.connect, args.role, int(args.heartbeat * 1000))
-    link.send(pp.hello(args.role, SOFTWARE_VERSION, ["checkpoint", "output"]))
+    link.send(pp.hello(args.role, SOFTWARE_VERSION, ["checkpoint", "output", pp.STREAMED_STEPS]))
     membrane = None
     try:
         membrane = SpringMembrane(link, args.connect_timeout, args.idle_timeout)

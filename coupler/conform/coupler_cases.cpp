@@ -115,12 +115,31 @@ std::vector<NamedCase> coupler_cases() {
          expect_exit(p, true, 10s, "the end of the run");
          return true;
        }},
+      // A fluid that lists streamed steps in HELLO gets them confirmed in WELCOME
+      // (docs/protocol.md 4.2.1); without membranes the coupler still drives it with STEP.
+      {"streamed-steps",
+       [](const Target& t) {
+         Program p = start(t);
+         zmq::context_t ctx;
+         RawPeer f = RawPeer::dealer(ctx, endpoint_of(t), "fluid");
+         f.send(protocol::make_hello({"fluid", "plexus-conform", {"output", "checkpoint", std::string(protocol::streamed_steps)}}));
+         const protocol::Message w = f.expect(MessageType::welcome, 15s, "after HELLO");
+         if (!protocol::read_welcome(w).streamed_steps)
+           throw Fail("WELCOME does not confirm the streamed steps the HELLO listed (key streamed_steps)");
+         f.send(protocol::make_config({0, dt, "conformance fluid"}));
+         serve_to_bye(f, 0);
+         expect_exit(p, true, 10s, "the end of the run");
+         return true;
+       }},
       {"version-major-refused",
        [](const Target& t) {
          Program p = start(t);
          zmq::context_t ctx;
          RawPeer f = RawPeer::dealer(ctx, endpoint_of(t), "fluid");
-         f.send(hello(), [](RawFrames& fr) { put_u16(fr, major_at, 2); });
+         f.send(hello(), [](RawFrames& fr) {
+           put_u16(fr, major_at, 2);
+           put_u16(fr, minor_at, 0);
+         });
          const protocol::Message e = f.expect(MessageType::error, 10s, "after a HELLO of protocol 2.0");
          const protocol::ErrorReport r = protocol::read_error(e);
          if (r.fault != "major_mismatch") throw Fail("ERROR names the fault '" + r.fault + "', not major_mismatch");

@@ -2,6 +2,7 @@
 //   PROGRAM --connect ipc://<work>/coupler.sock
 #include <signal.h>
 
+#include <algorithm>
 #include <fstream>
 
 #include "cases.hpp"
@@ -30,12 +31,12 @@ struct Welcome {
   std::string config;
   std::vector<char> image;
   std::string image_name;
-  protocol::Message message() const {
+  protocol::Message message(bool streamed_steps = false) const {
     std::vector<protocol::Field> attachments;
     if (!image_name.empty())
       attachments.push_back(protocol::Field::borrow_bytes(
           image_name, std::as_bytes(std::span<const char>(image.data(), image.size()))));
-    return protocol::make_welcome({session, config, "SI"}, attachments);
+    return protocol::make_welcome({session, config, "SI", streamed_steps}, attachments);
   }
 };
 
@@ -85,6 +86,47 @@ void step(RawPeer& c, const Target& t, std::uint64_t n, double dt) {
   const protocol::Message done = c.expect(MessageType::step_done, 30s, "after STEP " + std::to_string(n));
   if (done.header.step != n + 1)
     throw Fail("STEP_DONE carries step " + std::to_string(done.header.step) + ", expected " + std::to_string(n + 1));
+}
+
+// Streamed steps (docs/protocol.md 4.2.1), confirmed in WELCOME when the HELLO lists them: a
+// membrane gets STEP 0 only and answers each VELOCITIES(n) with POSITIONS_FORCES(n+1); a fluid
+// answers each POSITIONS_FORCES marked then_step (here without nodes) with VELOCITIES(n) and no
+// STEP_DONE. False when the HELLO does not list the capability.
+bool streamed_steps(RawPeer& c, const Target& t, std::uint64_t steps) {
+  const protocol::Hello hello = protocol::read_hello(c.expect(MessageType::hello, 15s, "after start (HELLO)"));
+  const bool announced =
+      std::ranges::find(hello.capabilities, protocol::streamed_steps) != hello.capabilities.end();
+  c.send(welcome_for(t).message(announced));
+  const protocol::ConfigAccepted cfg = protocol::read_config(c.expect(MessageType::config, 30s, "after WELCOME"));
+  if (!announced) return false;
+  const double dt = cfg.dt_max > 0 ? cfg.dt_max : 1e-7;
+  auto expect_step = [](const protocol::Message& m, std::uint64_t n, const std::string& after) {
+    if (m.header.step != n)
+      throw Fail(std::string(protocol::name(m.type())) + " carries step " + std::to_string(m.header.step) + " " +
+                 after + ", expected " + std::to_string(n));
+  };
+  if (t.role == "fluid") {
+    const std::vector<double> none;
+    for (std::uint64_t n = 0; n < steps; ++n) {
+      const double time = static_cast<double>(n) * dt;
+      c.send(protocol::forward_node_data(protocol::make_positions_forces(n, time, dt, none, none), "membrane/0", true));
+      const protocol::Message u =
+          c.expect(MessageType::velocities, 30s, "after POSITIONS_FORCES " + std::to_string(n) + " (then_step)");
+      expect_step(u, n, "after POSITIONS_FORCES " + std::to_string(n));
+      if (protocol::read_node_data(u).origin != "membrane/0") throw Fail("VELOCITIES do not echo the origin membrane/0");
+    }
+    return true;
+  }
+  c.send(protocol::make_step(0, 0, dt));
+  protocol::Message pf = c.expect(MessageType::positions_forces, 30s, "after STEP 0");
+  expect_step(pf, 0, "after STEP 0");
+  for (std::uint64_t n = 0; n < steps; ++n) {
+    const std::vector<double> u(protocol::read_node_data(pf).positions.size(), 0.0);
+    c.send(protocol::make_velocities(n, static_cast<double>(n) * dt, dt, u, t.role));
+    pf = c.expect(MessageType::positions_forces, 30s, "after VELOCITIES " + std::to_string(n) + " (streamed steps)");
+    expect_step(pf, n + 1, "after VELOCITIES " + std::to_string(n));
+  }
+  return true;
 }
 
 void bye(RawPeer& c, Program& p) {
@@ -159,7 +201,10 @@ std::vector<NamedCase> participant_cases() {
          zmq::context_t ctx;
          RawPeer c = RawPeer::router(ctx, endpoint_of(t), session, t.role);
          Program p(argv_of(t, endpoint_of(t)), t.work / "program.log");
-         hello_welcome(c, t, [](RawFrames& f) { put_u16(f, major_at, 2); });
+         hello_welcome(c, t, [](RawFrames& f) {
+           put_u16(f, major_at, 2);
+           put_u16(f, minor_at, 0);
+         });
          expect_exit(p, false, 10s, "a WELCOME of protocol 2.0");
          expect_output_names(p, {"2.0"});
          return true;
@@ -173,6 +218,15 @@ std::vector<NamedCase> participant_cases() {
          c.expect(MessageType::config, 30s, "after a WELCOME of protocol 1.9");
          bye(c, p);
          return true;
+       }},
+      {"streamed-steps",
+       [](const Target& t) {
+         zmq::context_t ctx;
+         RawPeer c = RawPeer::router(ctx, endpoint_of(t), session, t.role);
+         Program p(argv_of(t, endpoint_of(t)), t.work / "program.log");
+         const bool applies = streamed_steps(c, t, 3);
+         bye(c, p);
+         return applies;
        }},
       {"wrong-session", refused("wrong_session", [](RawFrames& f) { put_u64(f, session_at, session + 1); })},
       {"unknown-type", refused("unknown_type", [](RawFrames& f) { put_u16(f, type_at, 99); })},

@@ -1,5 +1,6 @@
 #include "plexus/coupler/step_loop.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -168,8 +169,10 @@ void StepLoop::handshake() {
         std::cerr << "coupler: refused a HELLO from '" << received.from << "' (the scene needs " << roles << ")\n";
         continue;
       }
+      const bool streamed = std::ranges::find(hello.capabilities, protocol::streamed_steps) != hello.capabilities.end();
+      if (streamed) streamed_.insert(received.from);
       protocol::Message welcome = protocol::make_welcome(
-          {settings_.session, it->second->config, "SI"}, it->second->attachments);
+          {settings_.session, it->second->config, "SI", streamed}, it->second->attachments);
       if (restart_dir) welcome.map.set_text("restart", *restart_dir);
       welcome.map.set_text("run_directory", settings_.run_directory.string());
       send(received.from, welcome);
@@ -202,39 +205,51 @@ void StepLoop::handshake() {
 
 void StepLoop::step(std::uint64_t n, double t) {
   current_step_ = n;
-  // 1. membranes: F(X_n) and X_n (in a membrane-only scene: relax under the n-th load)
-  for (const auto& m : membranes_) send(m, protocol::make_step(n, t, dt_));
-  // The arrays forwarded below are borrowed from these received messages: they must live until
-  // the step's final wait_released().
-  std::vector<protocol::Message> nodes, velocities;
-  if (fluid_) {
-    for (const auto& m : membranes_) nodes.push_back(wait_for(m, MessageType::positions_forces, n));
-    // 2. fluid: spread, collide and stream, interpolate
-    for (std::size_t i = 0; i < membranes_.size(); ++i) {
-      const auto d = protocol::read_node_data(nodes[i]);
-      send("fluid", protocol::make_positions_forces(n, t, dt_, d.positions, d.forces, membranes_[i]));
-    }
-    send("fluid", protocol::make_step(n, t, dt_));
-    for (std::size_t i = 0; i < membranes_.size(); ++i) {
-      velocities.push_back(wait_for("fluid", MessageType::velocities, n));
-      const auto d = protocol::read_node_data(velocities.back());
-      if (d.origin != membranes_[i])
-        throw RunFault("fluid", n, "sent VELOCITIES for '" + d.origin + "' where those of " + membranes_[i] + " were due",
-                       "answer one VELOCITIES per POSITIONS_FORCES, in the order received");
-      // 3. membranes: X_{n+1} = X_n + u dt
-      send(membranes_[i], protocol::make_velocities(n, t, dt_, d.velocities));
-    }
-    summary_.compute_seconds["fluid"] =
-        wait_for("fluid", MessageType::step_done, n + 1).map.real("compute_s").value_or(0);
+  if (!fluid_) {  // membrane-only: each membrane relaxes under the n-th load
+    for (const auto& m : membranes_) send(m, protocol::make_step(n, t, dt_));
+    for (const auto& m : membranes_) report(m, wait_for(m, MessageType::step_done, n + 1));
+    return;
   }
+  // 1. membranes: F(X_n) and X_n. A streamed membrane sent them at the end of step n - 1.
+  std::vector<protocol::Message> nodes;
   for (const auto& m : membranes_)
-    summary_.compute_seconds[m] = wait_for(m, MessageType::step_done, n + 1).map.real("compute_s").value_or(0);
-  const auto t0 = clock_type::now();
-  const bool released = endpoint_.wait_released(settings_.step_timeout);
-  summary_.transfer_seconds += std::chrono::duration<double>(clock_type::now() - t0).count();
-  if (!released)
-    throw RunFault("coupler", n, "the transport did not send the forwarded arrays within the step timeout",
-                   "a participant stopped reading; see the participants' logs");
+    if (!next_nodes_.count(m)) send(m, protocol::make_step(n, t, dt_));
+  for (const auto& m : membranes_) {
+    if (auto held = next_nodes_.extract(m)) nodes.push_back(std::move(held.mapped()));
+    else nodes.push_back(wait_for(m, MessageType::positions_forces, n));
+  }
+  // 2. fluid: spread, collide and stream, interpolate. A streamed fluid steps on the last
+  // POSITIONS_FORCES (then_step) and its last VELOCITIES ends its step.
+  const bool fluid_steps_on_nodes = streamed_.count("fluid") && !membranes_.empty();
+  for (std::size_t i = 0; i < membranes_.size(); ++i)
+    send("fluid", protocol::forward_node_data(nodes[i], membranes_[i],
+                                              fluid_steps_on_nodes && i + 1 == membranes_.size()));
+  if (!fluid_steps_on_nodes) send("fluid", protocol::make_step(n, t, dt_));
+  for (std::size_t i = 0; i < membranes_.size(); ++i) {
+    const protocol::Message u = wait_for("fluid", MessageType::velocities, n);
+    const auto origin = protocol::read_node_data(u).origin;
+    if (origin != membranes_[i])
+      throw RunFault("fluid", n, "sent VELOCITIES for '" + origin + "' where those of " + membranes_[i] + " were due",
+                     "answer one VELOCITIES per POSITIONS_FORCES, in the order received");
+    // 3. membranes: X_{n+1} = X_n + u dt
+    send(membranes_[i], protocol::forward_node_data(u, membranes_[i]));
+    if (fluid_steps_on_nodes && i + 1 == membranes_.size()) report("fluid", u);
+  }
+  if (!fluid_steps_on_nodes) report("fluid", wait_for("fluid", MessageType::step_done, n + 1));
+  // A streamed membrane ends its step with POSITIONS_FORCES(n+1): X_{n+1}, F(X_{n+1}).
+  for (const auto& m : membranes_) {
+    if (!streamed_.count(m)) {
+      report(m, wait_for(m, MessageType::step_done, n + 1));
+      continue;
+    }
+    protocol::Message next = wait_for(m, MessageType::positions_forces, n + 1);
+    report(m, next);
+    next_nodes_.emplace(m, std::move(next));
+  }
+}
+
+void StepLoop::report(const std::string& role, const protocol::Message& end_of_step) {
+  summary_.compute_seconds[role] = end_of_step.map.real("compute_s").value_or(0);
 }
 
 void StepLoop::output(std::uint64_t n, double t) {

@@ -83,9 +83,12 @@ class FluidParticipant {
     if (fluid::spread_forces(scene_.kernel, p.positions, forces, *solver_) > 0)
       fail("a membrane node of " + nodes.origin + " left the fluid (its whole IBM stencil is solid or outside)",
            "place the cells further from walls and pillars, or refine domain.dx");
+    if (nodes.then_step) step(msg);  // streamed steps: the last POSITIONS_FORCES of step n stands in for STEP
   }
 
-  // STEP: collide and stream, then interpolate at the spread positions (eq. 16) and answer.
+  // STEP (or the POSITIONS_FORCES marked then_step): collide and stream, then interpolate at the
+  // spread positions (eq. 16) and answer. After then_step the last VELOCITIES ends the step
+  // (docs/protocol.md 4.2.1); after STEP, STEP_DONE does.
   void step(const protocol::Message& msg) {
     solver_->step();
     const double to_si = scene_.units.dx() / scene_.units.dt();
@@ -101,7 +104,8 @@ class FluidParticipant {
                      msg.header.step + 1, msg.header.time + msg.header.dt);
         fail(bad->message(), bad->fix);
       }
-    link_.send(protocol::make_step_done(msg.header.step + 1, msg.header.time + msg.header.dt));
+    if (msg.type() == MessageType::step)
+      link_.send(protocol::make_step_done(msg.header.step + 1, msg.header.time + msg.header.dt));
   }
 
   io::UniformGrid grid() const {
@@ -185,6 +189,7 @@ int main(int argc, char** argv) {
   std::string endpoint;
   participant::Options options;
   participant::add_command_line(app, endpoint, options);
+  options.capabilities.emplace_back(protocol::streamed_steps);
   CLI11_PARSE(app, argc, argv);
   return participant::run_main("fluid", endpoint, options, [](participant::Participant& link) {
     FluidParticipant fluid(link);

@@ -60,7 +60,9 @@ class MembraneParticipant {
     for (;;) {
       const protocol::Message msg = link_.next();
       switch (msg.type()) {
-        case MessageType::step: loads_ ? relax_under_load(msg) : send_forces(msg); break;
+        case MessageType::step:
+          loads_ ? relax_under_load(msg) : send_forces(msg.header.step, msg.header.time, msg.header.dt);
+          break;
         case MessageType::velocities: move(msg); break;
         case MessageType::output: output(msg); break;
         case MessageType::checkpoint: checkpoint(msg); break;
@@ -71,8 +73,9 @@ class MembraneParticipant {
   }
 
  private:
-  // STEP n: F(X_n) of every cell, sent with X_n as one array of all nodes.
-  void send_forces(const protocol::Message& msg) {
+  // STEP n (or, with streamed steps, VELOCITIES n-1): F(X_n) of every cell, sent with X_n as one
+  // array of all nodes.
+  void send_forces(std::uint64_t step, double time, double dt) {
     // The arrays sent last step are borrowed by the transport until released.
     link_.wait_released();
     std::size_t offset = 0;
@@ -86,7 +89,7 @@ class MembraneParticipant {
       f = force_buffer_;
       offset += static_cast<std::size_t>(3 * n);
     }
-    link_.send(protocol::make_positions_forces(msg.header.step, msg.header.time, msg.header.dt, positions_, forces_));
+    link_.send(protocol::make_positions_forces(step, time, dt, positions_, forces_));
   }
 
   // Membrane-only scenes, STEP n: relax every cell quasi-statically under the n-th tweezers
@@ -110,7 +113,8 @@ class MembraneParticipant {
     link_.send(protocol::make_step_done(msg.header.step + 1, msg.header.time + msg.header.dt));
   }
 
-  // VELOCITIES n: X_{n+1} = X_n + u dt (seed eq. 17).
+  // VELOCITIES n: X_{n+1} = X_n + u dt (seed eq. 17), answered with STEP_DONE(n+1), or with
+  // streamed steps by POSITIONS_FORCES(n+1) (docs/protocol.md 4.2.1).
   void move(const protocol::Message& msg) {
     const auto nodes = protocol::read_node_data(msg);
     if (nodes.velocities.size() != positions_.size())
@@ -125,7 +129,9 @@ class MembraneParticipant {
                         msg.header.dt);
       offset += static_cast<std::size_t>(3 * n);
     }
-    link_.send(protocol::make_step_done(msg.header.step + 1, msg.header.time + msg.header.dt));
+    const double next_time = msg.header.time + msg.header.dt;
+    if (link_.streamed_steps()) return send_forces(msg.header.step + 1, next_time, msg.header.dt);
+    link_.send(protocol::make_step_done(msg.header.step + 1, next_time));
   }
 
   // OUTPUT: the per-cell metrics (CSV, always) and the surfaces (HDF5 + XDMF, if [output] cells).
@@ -238,6 +244,7 @@ int main(int argc, char** argv) {
   std::string endpoint, role = "membrane/0";
   participant::Options options;
   participant::add_command_line(app, endpoint, options);
+  options.capabilities.emplace_back(protocol::streamed_steps);
   app.add_option("--role", role, "routing id: membrane/<index>")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   return participant::run_main(role, endpoint, options, [](participant::Participant& link) {

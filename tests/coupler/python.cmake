@@ -10,7 +10,7 @@ endif()
 if(TARGET plexus-conform)
   foreach(c IN ITEMS handshake-ok version-major-refused version-minor-accepted wrong-session unknown-type
                      truncated-frame oversized-frame out-of-order-sequence peer-killed peer-frozen
-                     peer-never-connects abort-propagation clean-bye)
+                     peer-never-connects abort-propagation clean-bye streamed-steps)
     add_test(NAME conform_python_membrane_${c}
              COMMAND plexus-conform participant --program ${PROJECT_SOURCE_DIR}/python/spring_membrane.py
                      --role membrane/0 --scene ${CMAKE_CURRENT_LIST_DIR}/scenes/python_shear.toml --case ${c})

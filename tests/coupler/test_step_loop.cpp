@@ -1,5 +1,6 @@
 // coupler::StepLoop against a fake fluid and a fake membrane on the in-process transport:
-// the exact message sequence of DESIGN.md "Processes and the step" (docs/protocol.md 4.2),
+// the exact message sequence of DESIGN.md "Processes and the step" (docs/protocol.md 4.2), for
+// participants with and without streamed steps (4.2.1) and mixed,
 // step numbers and times t_n = n dt, the OUTPUT/CHECKPOINT points, the data forwarded
 // unchanged with its origin, and the RunFault of a participant that breaks the sequence.
 #include <gtest/gtest.h>
@@ -55,6 +56,7 @@ enum class Fault { none, wrong_type, wrong_step, silent };
 struct FakeSpec {
   Fault fault = Fault::none;
   std::uint64_t fault_step = 1;
+  bool streamed = false;  // announces streamed steps (docs/protocol.md 4.2.1)
 };
 
 // Node data of the fake membrane: two nodes, values that identify step n.
@@ -70,8 +72,28 @@ void play(transport::Endpoint& link, Journal& journal, FakeSpec spec, std::atomi
     journal.add({me, false, m.type(), m.header.step, m.header.time, m.map.text("origin").value_or("")});
     link.send(transport::coupler_role, m);
   };
-  out(protocol::make_hello({me, "fake 1", {"output", "checkpoint"}}));
+  std::vector<std::string> capabilities{"output", "checkpoint"};
+  if (spec.streamed) capabilities.emplace_back(protocol::streamed_steps);
+  out(protocol::make_hello({me, "fake 1", capabilities}));
+  bool streamed = false;  // confirmed by the WELCOME
   std::vector<double> x, f, u;
+  // The membrane's POSITIONS_FORCES(n) (on STEP n, or streamed on VELOCITIES n-1), faults included.
+  auto send_nodes = [&](std::uint64_t n, double time, double step_dt) {
+    const bool faulty = spec.fault != Fault::none && n == spec.fault_step;
+    if (faulty && spec.fault == Fault::silent) return;
+    if (faulty && spec.fault == Fault::wrong_type) return out(protocol::make_step_done(n + 1, time + step_dt));
+    const std::uint64_t sent = faulty && spec.fault == Fault::wrong_step ? n + 4 : n;
+    x = positions_at(sent);
+    f = forces_at(n);
+    out(protocol::make_positions_forces(sent, time, step_dt, x, f));
+  };
+  auto send_velocities = [&](const protocol::Message& m, bool then_step) {
+    const std::uint64_t n = m.header.step;
+    if (spec.fault == Fault::silent && n == spec.fault_step) return;
+    u = velocities_at(n);
+    out(protocol::make_velocities(n, m.header.time, m.header.dt, u, "membrane/0"));
+    if (!then_step) out(protocol::make_step_done(n + 1, m.header.time + m.header.dt));
+  };
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   while (std::chrono::steady_clock::now() < deadline) {
     auto event = link.poll(std::chrono::milliseconds(50));
@@ -81,36 +103,28 @@ void play(transport::Endpoint& link, Journal& journal, FakeSpec spec, std::atomi
     const protocol::Message& m = r->message;
     const std::uint64_t n = m.header.step;
     journal.add({me, true, m.type(), n, m.header.time, m.map.text("origin").value_or("")});
-    const bool faulty = spec.fault != Fault::none && n == spec.fault_step;
     switch (m.type()) {
       case MessageType::welcome:
+        streamed = protocol::read_welcome(m).streamed_steps;
         out(protocol::make_config({me == "fluid" ? 0 : 2, me == "fluid" ? dt : 0, me + " ready"}));
         break;
       case MessageType::step:
-        if (faulty && spec.fault == Fault::silent) break;
-        if (me == "fluid") {
-          u = velocities_at(n);
-          out(protocol::make_velocities(n, m.header.time, m.header.dt, u, "membrane/0"));
-          out(protocol::make_step_done(n + 1, m.header.time + m.header.dt));
-        } else if (faulty && spec.fault == Fault::wrong_type) {
-          out(protocol::make_step_done(n + 1, m.header.time + m.header.dt));
-        } else {
-          x = positions_at(faulty && spec.fault == Fault::wrong_step ? n + 4 : n);
-          f = forces_at(n);
-          out(protocol::make_positions_forces(faulty && spec.fault == Fault::wrong_step ? n + 4 : n, m.header.time,
-                                              m.header.dt, x, f));
-        }
+        if (me == "fluid") send_velocities(m, false);
+        else send_nodes(n, m.header.time, m.header.dt);
         break;
       case MessageType::positions_forces: {
         const auto d = protocol::read_node_data(m);
         if (!std::ranges::equal(d.positions, positions_at(n)) || !std::ranges::equal(d.forces, forces_at(n)))
           data_ok = false;
+        if (d.then_step != streamed) data_ok = false;  // then_step only towards a streamed fluid
+        if (d.then_step) send_velocities(m, true);
         break;
       }
       case MessageType::velocities: {
         const auto d = protocol::read_node_data(m);
         if (!std::ranges::equal(d.velocities, velocities_at(n))) data_ok = false;
-        out(protocol::make_step_done(n + 1, m.header.time + m.header.dt));
+        if (streamed) send_nodes(n + 1, m.header.time + m.header.dt, m.header.dt);
+        else out(protocol::make_step_done(n + 1, m.header.time + m.header.dt));
         break;
       }
       case MessageType::output: out(protocol::make_output_done(n, {})); break;
@@ -187,18 +201,35 @@ fs::path scratch(const std::string& name) { return fs::temp_directory_path() / (
 
 }  // namespace
 
+// Which participants announce streamed steps: neither (protocol 1.0 participants), both, or one.
+struct Streaming {
+  const char* name;
+  bool fluid, membrane;
+};
+
+class StepLoopSequence : public ::testing::TestWithParam<Streaming> {};
+
 // Four steps, OUTPUT every 2 steps (and at step 0), CHECKPOINT every 2 steps before the end.
-TEST(StepLoop, ExactMessageSequenceOfEachParticipant) {
-  const LoopRun r = run_loop(scratch("sequence"), {}, {});
+TEST_P(StepLoopSequence, ExactMessageSequenceOfEachParticipant) {
+  const Streaming& p = GetParam();
+  const LoopRun r = run_loop(scratch(std::string("sequence_") + p.name), {.streamed = p.fluid}, {.streamed = p.membrane});
   ASSERT_FALSE(r.fault) << r.fault->what();
   std::vector<std::string> membrane{"-> HELLO 0", "<- WELCOME 0", "-> CONFIG 0", "<- OUTPUT 0", "-> OUTPUT_DONE 0"};
   std::vector<std::string> fluid = membrane;
   for (std::uint64_t n = 0; n < 4; ++n) {
     const std::string s = std::to_string(n), s1 = std::to_string(n + 1);
-    membrane.insert(membrane.end(), {"<- STEP " + s, "-> POSITIONS_FORCES " + s, "<- VELOCITIES " + s,
-                                     "-> STEP_DONE " + s1});
-    fluid.insert(fluid.end(), {"<- POSITIONS_FORCES " + s + " membrane/0", "<- STEP " + s,
-                               "-> VELOCITIES " + s + " membrane/0", "-> STEP_DONE " + s1});
+    if (!p.membrane) {
+      membrane.insert(membrane.end(), {"<- STEP " + s, "-> POSITIONS_FORCES " + s, "<- VELOCITIES " + s + " membrane/0",
+                                       "-> STEP_DONE " + s1});
+    } else {  // STEP only for the first step; POSITIONS_FORCES(n+1) ends step n
+      if (n == 0) membrane.insert(membrane.end(), {"<- STEP 0", "-> POSITIONS_FORCES 0"});
+      membrane.insert(membrane.end(), {"<- VELOCITIES " + s + " membrane/0", "-> POSITIONS_FORCES " + s1});
+    }
+    if (!p.fluid)
+      fluid.insert(fluid.end(), {"<- POSITIONS_FORCES " + s + " membrane/0", "<- STEP " + s,
+                                 "-> VELOCITIES " + s + " membrane/0", "-> STEP_DONE " + s1});
+    else
+      fluid.insert(fluid.end(), {"<- POSITIONS_FORCES " + s + " membrane/0", "-> VELOCITIES " + s + " membrane/0"});
     for (auto* seq : {&membrane, &fluid}) {
       if (n + 1 == 2 || n + 1 == 4) seq->insert(seq->end(), {"<- OUTPUT " + s1, "-> OUTPUT_DONE " + s1});
       if (n + 1 == 2) seq->insert(seq->end(), {"<- CHECKPOINT " + s1, "-> CHECKPOINT_DONE " + s1});
@@ -207,18 +238,44 @@ TEST(StepLoop, ExactMessageSequenceOfEachParticipant) {
   for (auto* seq : {&membrane, &fluid}) seq->insert(seq->end(), {"<- BYE 0", "-> BYE 0"});
   EXPECT_EQ(sequence_of(r.events, "membrane/0"), membrane);
   EXPECT_EQ(sequence_of(r.events, "fluid"), fluid);
-  EXPECT_TRUE(r.data_ok) << "node data was not forwarded unchanged";
+  EXPECT_TRUE(r.data_ok) << "node data was not forwarded unchanged (or then_step was misplaced)";
   ASSERT_TRUE(r.summary);
   EXPECT_EQ(r.summary->first_step, 0u);
   EXPECT_EQ(r.summary->last_step, 4u);
   EXPECT_EQ(r.summary->dt, dt);
   EXPECT_EQ(r.summary->output_steps, (std::vector<std::uint64_t>{0, 2, 4}));
   EXPECT_EQ(r.summary->checkpoint_steps, (std::vector<std::uint64_t>{2}));
-  EXPECT_TRUE(fs::exists(scratch("sequence") / "checkpoints" / "step_0000000002" / "coupler.h5"));
-  std::ifstream latest(scratch("sequence") / "checkpoints" / "latest");
+  const fs::path dir = scratch(std::string("sequence_") + p.name);
+  EXPECT_TRUE(fs::exists(dir / "checkpoints" / "step_0000000002" / "coupler.h5"));
+  std::ifstream latest(dir / "checkpoints" / "latest");
   std::string name;
   latest >> name;
   EXPECT_EQ(name, "step_0000000002");
+}
+
+INSTANTIATE_TEST_SUITE_P(Participants, StepLoopSequence,
+                         ::testing::Values(Streaming{"classic", false, false}, Streaming{"streamed", true, true},
+                                           Streaming{"streamed_fluid", true, false},
+                                           Streaming{"streamed_membrane", false, true}),
+                         [](const auto& info) { return std::string(info.param.name); });
+
+// With streamed steps the order across processes holds without STEP: X_n, F_n reach the fluid
+// after the membrane sent them, u after the fluid computed it, and the membrane sends X_{n+1} only
+// after it received u(X_n).
+TEST(StepLoop, StreamedStepsKeepTheCausalOrder) {
+  const LoopRun r = run_loop(scratch("causal_streamed"), {.streamed = true}, {.streamed = true});
+  ASSERT_FALSE(r.fault) << r.fault->what();
+  const auto& e = r.events;
+  for (std::uint64_t n = 0; n < 4; ++n) {
+    EXPECT_LT(index_of(e, "membrane/0", false, MessageType::positions_forces, n),
+              index_of(e, "fluid", true, MessageType::positions_forces, n));
+    EXPECT_LT(index_of(e, "fluid", true, MessageType::positions_forces, n),
+              index_of(e, "fluid", false, MessageType::velocities, n));
+    EXPECT_LT(index_of(e, "fluid", false, MessageType::velocities, n),
+              index_of(e, "membrane/0", true, MessageType::velocities, n));
+    EXPECT_LT(index_of(e, "membrane/0", true, MessageType::velocities, n),
+              index_of(e, "membrane/0", false, MessageType::positions_forces, n + 1));
+  }
 }
 
 // The order across processes: X_n, F_n reach the fluid only after the membrane sent them;
@@ -250,6 +307,7 @@ struct FaultCase {
   FakeSpec fluid, membrane;
   const char* origin;
   const char* cause;  // a phrase of the RunFault's message
+  std::uint64_t step = 1;  // the step the fault is reported at
 };
 
 class StepLoopFault : public ::testing::TestWithParam<FaultCase> {};
@@ -259,9 +317,9 @@ TEST_P(StepLoopFault, EndsTheRunNamingTheParticipantAndTheStep) {
   const LoopRun r = run_loop(scratch(c.name), c.fluid, c.membrane);
   ASSERT_TRUE(r.fault) << "the run ended without a fault";
   EXPECT_EQ(r.fault->origin(), c.origin);
-  EXPECT_EQ(r.fault->step(), 1u);
+  EXPECT_EQ(r.fault->step(), c.step);
   const std::string what = r.fault->what();
-  EXPECT_NE(what.find(std::string(c.origin) + " at step 1"), std::string::npos) << what;
+  EXPECT_NE(what.find(std::string(c.origin) + " at step " + std::to_string(c.step)), std::string::npos) << what;
   EXPECT_NE(what.find(c.cause), std::string::npos) << what;
   EXPECT_FALSE(r.summary);
   // Every fake was told: the last thing each received is the coupler's ABORT naming the origin.
@@ -280,5 +338,13 @@ INSTANTIATE_TEST_SUITE_P(
         FaultCase{"membrane_wrong_step", {}, {Fault::wrong_step, 1}, "membrane/0",
                   "sent POSITIONS_FORCES of step 5 where POSITIONS_FORCES of step 1 was due"},
         FaultCase{"membrane_silent", {}, {Fault::silent, 1}, "membrane/0", "no POSITIONS_FORCES within"},
-        FaultCase{"fluid_silent", {Fault::silent, 1}, {}, "fluid", "no VELOCITIES within"}),
+        FaultCase{"fluid_silent", {Fault::silent, 1}, {}, "fluid", "no VELOCITIES within"},
+        // With streamed steps the membrane's POSITIONS_FORCES(1) ends step 0: its faults are
+        // seen at step 0, where it answers VELOCITIES 0.
+        FaultCase{"streamed_membrane_wrong_type", {.streamed = true}, {Fault::wrong_type, 1, true}, "membrane/0",
+                  "sent STEP_DONE of step 2 where POSITIONS_FORCES of step 1 was due", 0},
+        FaultCase{"streamed_membrane_silent", {.streamed = true}, {Fault::silent, 1, true}, "membrane/0",
+                  "no POSITIONS_FORCES within", 0},
+        FaultCase{"streamed_fluid_silent", {Fault::silent, 1, true}, {.streamed = true}, "fluid",
+                  "no VELOCITIES within"}),
     [](const auto& info) { return std::string(info.param.name); });

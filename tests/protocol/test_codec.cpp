@@ -1,6 +1,8 @@
 // The wire format of docs/protocol.md: round trips, golden bytes, and every refusal.
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include <bit>
 #include <fstream>
 #include <iterator>
@@ -110,6 +112,24 @@ TEST(Codec, Int64FieldsAndEmptyArraysRoundTrip) {
   EXPECT_THROW(d.field("triangles").f64(), DecodeError);
 }
 
+// With an owner of the frames (the ZeroMQ transport's received messages), an aligned array is used
+// in place, kept alive by that owner; a misaligned one is still copied.
+TEST(Codec, AlignedArraysAreUsedInPlaceWithAnOwner) {
+  auto frames = std::make_shared<std::vector<Bytes>>(owned_frames(sample()));
+  auto& f = *frames;
+  const std::span<const std::byte> in_place = f[2];  // operator new aligns to 16 bytes
+  ASSERT_EQ(reinterpret_cast<std::uintptr_t>(in_place.data()) % alignof(double), 0u);
+  Bytes shifted(f[3].size() + 1);
+  std::copy(f[3].begin(), f[3].end(), shifted.begin() + 1);
+  std::vector<std::span<const std::byte>> spans = {f[0], f[1], in_place, std::span(shifted).subspan(1)};
+  const Message d = decode(spans, {}, frames);
+  EXPECT_EQ(d.field("positions").bytes().data(), in_place.data());
+  EXPECT_EQ(d.field("positions").owner(), frames);
+  EXPECT_NE(d.field("forces").bytes().data(), std::span(shifted).subspan(1).data());
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(d.field("forces").f64().data()) % alignof(double), 0u);
+  EXPECT_EQ(d.field("forces").f64()[2], -1e-12);
+}
+
 // Received arrays live in 8-byte aligned storage even when the frame is not aligned.
 TEST(Codec, ReceivedArraysAreAlignedCopies) {
   auto frames = owned_frames(sample());
@@ -142,7 +162,7 @@ TEST(Golden, StepHeaderMatchesTheSpecifiedLayout) {
   m.header.session = 0x0123456789abcdefULL;
   m.header.sequence = 3;
   const std::array<std::uint8_t, 56> spec = {
-      'P', 'L', 'X', 'S', 1, 0, 0, 0, 4, 0, 0, 0, 0, 0, 0, 0,              // magic, 1.0, STEP, flags, 0 fields
+      'P', 'L', 'X', 'S', 1, 0, 1, 0, 4, 0, 0, 0, 0, 0, 0, 0,              // magic, 1.1, STEP, flags, 0 fields
       0xef, 0xcd, 0xab, 0x89, 0x67, 0x45, 0x23, 0x01,                      // session
       3, 0, 0, 0, 0, 0, 0, 0, 12, 0, 0, 0, 0, 0, 0, 0,                     // sequence, step
       0x76, 0x83, 0x0d, 0xf4, 0xf5, 0x21, 0xb4, 0x3e,                      // time 1.2e-6
@@ -228,13 +248,14 @@ TEST(Malformed, MajorMismatchRefusedMinorAccepted) {
   EXPECT_EQ(decode_owned(newer_minor).header.minor, 7);
   auto newer_major = frames;
   put_u16(newer_major[0], 4, 2);
+  put_u16(newer_major[0], 6, 0);
   try {
     decode_owned(newer_major);
     FAIL();
   } catch (const DecodeError& e) {
     EXPECT_EQ(e.fault(), DecodeFault::major_mismatch);
     EXPECT_EQ(e.got(), "protocol 2.0");  // both versions are named
-    EXPECT_NE(e.expected().find("1.0"), std::string::npos) << e.expected();
+    EXPECT_NE(e.expected().find("1." + std::to_string(version_minor)), std::string::npos) << e.expected();
   }
 }
 

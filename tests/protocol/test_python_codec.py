@@ -46,14 +46,16 @@ for name in names:
 
 hello = pp.decode(frames_of("hello"))
 check(hello.session == 0 and hello.sequence == 0, "hello: session 0, sequence 0")
-check(hello.map == {"role": "membrane/0", "protocol_major": 1, "protocol_minor": 0,
-                    "software_version": "plexus 0.1.0", "capabilities": "checkpoint\noutput"}, f"hello map {hello.map}")
-check(container(pp.encode(pp.hello("membrane/0", "plexus 0.1.0", ["checkpoint", "output"]))) ==
+check(hello.map == {"role": "membrane/0", "protocol_major": 1, "protocol_minor": 1,
+                    "software_version": "plexus 0.1.0", "capabilities": "checkpoint\noutput\nstreamed_steps"},
+      f"hello map {hello.map}")
+check(container(pp.encode(pp.hello("membrane/0", "plexus 0.1.0", ["checkpoint", "output", pp.STREAMED_STEPS]))) ==
       container(frames_of("hello")), "hello built in Python differs from the golden bytes")
 
 welcome = pp.decode(frames_of("welcome"))
 check(welcome.session == SESSION, "welcome session")
 check(welcome.map["config"] == "[cells]\ncount = 1\n", "welcome config")
+check(welcome.map["streamed_steps"] is True, "welcome confirms streamed steps")
 check(bytes(welcome.field("geometry").data.ravel()) == b"\x00\x01\xff\x7f", "welcome geometry attachment")
 
 pf = pp.decode(frames_of("positions_forces"))
@@ -61,7 +63,9 @@ check((pf.step, pf.time, pf.dt, pf.sequence) == (12, 1.2e-6, 1.0e-7, 4), "positi
 check(np.array_equal(pf.field("positions").data, np.array([[1e-6, 2e-6, 3e-6], [4e-6, 5e-6, 6e-6]])), "positions")
 check(np.array_equal(pf.field("forces").data, np.array([[1e-12, -2e-12, 0.5e-12], [0, 0, -1e-12]])), "forces")
 check(pf.field("positions").unit == "m" and pf.field("forces").unit == "N", "SI units")
-built = pp.positions_forces(12, 1.2e-6, 1.0e-7, pf.field("positions").data, pf.field("forces").data, "membrane/0")
+check(pf.map == {"origin": "membrane/0", "then_step": True}, f"positions_forces map {pf.map}")
+built = pp.positions_forces(12, 1.2e-6, 1.0e-7, pf.field("positions").data, pf.field("forces").data, "membrane/0",
+                            then_step=True)
 built.session, built.sequence = SESSION, 4
 check(container(pp.encode(built)) == container(frames_of("positions_forces")), "positions_forces built in Python")
 
@@ -82,7 +86,7 @@ for frames, fault in [(bad, "bad_magic"), ([frames_of("step")[0][:30]] + frames_
     except pp.DecodeError as e:
         check(e.fault == fault, f"expected {fault}, got {e.fault}")
 major2 = bytearray(frames_of("step")[0])
-major2[4] = 2
+major2[4], major2[6] = 2, 0  # protocol 2.0
 try:
     pp.decode([bytes(major2)] + frames_of("step")[1:])
     check(False, "major 2 accepted")

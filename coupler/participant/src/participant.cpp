@@ -89,9 +89,11 @@ void Participant::finish() {
 void Participant::accept(const protocol::ConfigAccepted& config) { send(protocol::make_config(config)); }
 
 void Participant::send(const protocol::Message& message) {
-  if (message.type() != protocol::MessageType::step_done) return endpoint_->send(transport::coupler_role, message);
-  // STEP_DONE reports the time this process has computed so far (not waited for the coupler),
-  // for the coupler's progress lines (a key readers may ignore, docs/protocol.md section 3.3).
+  using protocol::MessageType;
+  const MessageType t = message.type();
+  if (t != MessageType::step_done && t != MessageType::positions_forces && t != MessageType::velocities)
+    return endpoint_->send(transport::coupler_role, message);
+  // For the coupler's progress lines (a key readers may ignore, docs/protocol.md section 3.3).
   protocol::Message done = message;
   const double alive = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
   done.map.set_real("compute_s", alive - waiting_seconds_);

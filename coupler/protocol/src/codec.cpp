@@ -227,7 +227,8 @@ Header decode_header(std::span<const std::byte> frame0) {
   return h;
 }
 
-Message decode(std::span<const std::span<const std::byte>> frames, const Limits& limits) {
+Message decode(std::span<const std::span<const std::byte>> frames, const Limits& limits,
+               std::shared_ptr<const void> keep) {
   if (frames.empty()) throw DecodeError(DecodeFault::frame_count, "message", "at least 2 frames", "0 frames");
   Message msg;
   msg.header = decode_header(frames[0]);
@@ -288,7 +289,7 @@ Message decode(std::span<const std::span<const std::byte>> frames, const Limits&
                             " " + std::string(name(descriptors[i].dtype)) + ")",
                         std::to_string(payload.size()) + " bytes in frame " + std::to_string(2 + i));
     }
-    msg.fields.push_back(Field::copy(std::move(descriptors[i]), payload));
+    msg.fields.push_back(Field::adopt(std::move(descriptors[i]), payload, keep));
   }
   return msg;
 }

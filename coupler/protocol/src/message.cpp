@@ -154,6 +154,17 @@ Field Field::copy(FieldDescriptor descriptor, std::span<const std::byte> payload
   return f;
 }
 
+Field Field::adopt(FieldDescriptor descriptor, std::span<const std::byte> payload, std::shared_ptr<const void> keep) {
+  if (!keep || reinterpret_cast<std::uintptr_t>(payload.data()) % alignof(double) != 0 ||
+      payload.size() != descriptor.payload_bytes())
+    return copy(std::move(descriptor), payload);
+  Field f;
+  f.descriptor_ = std::move(descriptor);
+  f.bytes_ = payload;
+  f.owner_ = std::move(keep);
+  return f;
+}
+
 std::span<const double> Field::f64() const {
   if (descriptor_.dtype != DType::f64) {
     throw DecodeError(DecodeFault::field_mismatch, "field '" + descriptor_.name + "'", "dtype f64",

@@ -82,13 +82,14 @@ Message make_welcome(const Welcome& welcome, std::vector<Field> attachments) {
   m.header.session = welcome.session;
   m.map.set_text("config", welcome.config);
   m.map.set_text("units", welcome.units);
+  if (welcome.streamed_steps) m.map.set_boolean("streamed_steps", true);
   m.fields = std::move(attachments);
   return m;
 }
 
 Welcome read_welcome(const Message& m) {
   require(m, {MessageType::welcome});
-  return {m.header.session, text(m, "config"), text(m, "units")};
+  return {m.header.session, text(m, "config"), text(m, "units"), m.map.boolean("streamed_steps").value_or(false)};
 }
 
 Message make_config(const ConfigAccepted& config) {
@@ -144,6 +145,18 @@ Message make_velocities(std::uint64_t step, double time, double dt, std::span<co
   return m;
 }
 
+Message forward_node_data(const Message& received, std::string origin, bool then_step) {
+  require(received, {MessageType::positions_forces, MessageType::velocities});
+  Message m;
+  m.header = received.header;
+  m.header.major = version_major;
+  m.header.minor = version_minor;
+  m.fields = received.fields;
+  m.map.set_text("origin", std::move(origin));
+  if (then_step) m.map.set_boolean("then_step", true);
+  return m;
+}
+
 NodeData read_node_data(const Message& m) {
   require(m, {MessageType::positions_forces, MessageType::velocities});
   const std::string about(name(m.type()));
@@ -159,6 +172,7 @@ NodeData read_node_data(const Message& m) {
   };
   NodeData data;
   data.origin = m.map.text("origin").value_or("");
+  data.then_step = m.map.boolean("then_step").value_or(false);
   if (m.type() == MessageType::positions_forces) {
     data.positions = vector_field("positions", "m");
     data.forces = vector_field("forces", "N");

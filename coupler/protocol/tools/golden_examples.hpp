@@ -35,14 +35,15 @@ inline Message stamped(Message m, std::uint64_t s, std::uint64_t sequence) {
 
 inline std::vector<Example> examples() {
   std::vector<Example> e;
-  e.push_back({"hello", stamped(make_hello({"membrane/0", "plexus 0.1.0", {"checkpoint", "output"}}), 0, 0)});
-  e.push_back({"welcome", stamped(make_welcome({session, "[cells]\ncount = 1\n", "SI"},
+  e.push_back({"hello", stamped(make_hello({"membrane/0", "plexus 0.1.0", {"checkpoint", "output", std::string(streamed_steps)}}), 0, 0)});
+  e.push_back({"welcome", stamped(make_welcome({session, "[cells]\ncount = 1\n", "SI", true},
                                                {Field::borrow_bytes("geometry", geometry)}),
                                   session, 0)});
   e.push_back({"config", stamped(make_config({642, 1.0e-7, "642 nodes, Skalak"}), session, 1)});
   e.push_back({"step", stamped(make_step(12, 1.2e-6, 1.0e-7), session, 3)});
   e.push_back({"positions_forces",
-               stamped(make_positions_forces(12, 1.2e-6, 1.0e-7, positions, forces, "membrane/0"), session, 4)});
+               stamped(forward_node_data(make_positions_forces(12, 1.2e-6, 1.0e-7, positions, forces), "membrane/0", true),
+                       session, 4)});
   e.push_back({"velocities", stamped(make_velocities(12, 1.2e-6, 1.0e-7, velocities, "membrane/0"), session, 5)});
   e.push_back({"step_done", stamped(make_step_done(13, 1.3e-6), session, 6)});
   e.push_back({"checkpoint", stamped(make_checkpoint(100, 1.0e-5, "run/checkpoint-000100"), session, 7)});

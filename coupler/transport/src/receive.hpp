@@ -8,11 +8,12 @@
 
 namespace plexus::transport::detail {
 
+// `keep` owns the frames' memory: aligned arrays are used in place (protocol::decode).
 inline Event to_event(std::string from, std::span<const std::span<const std::byte>> frames,
                       protocol::Channel& channel, const protocol::Limits& limits,
-                      std::optional<std::uint64_t>& last_step) {
+                      std::optional<std::uint64_t>& last_step, std::shared_ptr<const void> keep = {}) {
   try {
-    protocol::Message message = protocol::decode(frames, limits);
+    protocol::Message message = protocol::decode(frames, limits, std::move(keep));
     channel.check(message.header);
     last_step = message.header.step;
     return Received{std::move(from), std::move(message)};

@@ -112,11 +112,25 @@ void send_all(zmq::socket_t& socket, std::vector<zmq::message_t>& frames, const 
 
 bool wait_zero(const ReleaseCounter& counter, milliseconds timeout) {
   const auto deadline = Clock::now() + timeout;
+  // ZeroMQ releases a frame right after writing it, so this rarely waits at all; short sleeps
+  // (not spinning: the solvers need the cores) keep a wait from costing a whole millisecond.
   while (counter->load() != 0) {
     if (Clock::now() >= deadline) return false;
-    std::this_thread::sleep_for(milliseconds(1));
+    std::this_thread::sleep_for(std::chrono::microseconds(50));
   }
   return true;
+}
+
+// The parts of one multipart message, shared by the arrays decoded from them in place.
+using Parts = std::vector<zmq::message_t>;
+std::shared_ptr<Parts> receive_parts(zmq::socket_t& socket) {
+  auto parts = std::make_shared<Parts>();
+  do {
+    zmq::message_t part;
+    if (!socket.recv(part, zmq::recv_flags::dontwait)) break;
+    parts->push_back(std::move(part));
+  } while (parts->back().more());
+  return parts;
 }
 
 milliseconds remaining(Clock::time_point deadline) {
@@ -138,7 +152,8 @@ ZmqRouter::ZmqRouter(zmq::context_t& context, const std::string& endpoint, Route
     : options_(std::move(options)),
       session_(options_.session != 0 ? options_.session : protocol::new_session_id()),
       socket_(context, zmq::socket_type::router),
-      borrowed_(std::make_shared<std::atomic<std::size_t>>(0)) {
+      borrowed_(std::make_shared<std::atomic<std::size_t>>(0)),
+      in_place_(!endpoint.starts_with("inproc://")) {
   if (!options_.curve && !options_.allow_plaintext_network && !is_local_endpoint(endpoint)) {
     throw plexus::Error("refusing to bind " + endpoint + " without CURVE encryption: it is reachable from the network",
                         "enable coupling.security (CURVE keys), bind a loopback address, or allow plaintext explicitly");
@@ -203,12 +218,8 @@ std::optional<Event> ZmqRouter::poll(milliseconds timeout) {
 }
 
 std::optional<Event> ZmqRouter::read_message() {
-  std::vector<zmq::message_t> parts;
-  do {
-    zmq::message_t part;
-    if (!socket_.recv(part, zmq::recv_flags::dontwait)) break;
-    parts.push_back(std::move(part));
-  } while (parts.back().more());
+  const auto shared_parts = receive_parts(socket_);
+  const Parts& parts = *shared_parts;
   if (parts.size() < 2) return std::nullopt;
   std::string from = parts[0].to_string();
   const int fd = zmq_msg_get(parts[1].handle(), ZMQ_SRCFD);
@@ -219,7 +230,8 @@ std::optional<Event> ZmqRouter::read_message() {
   }
   auto& channel = channels_.try_emplace(from, session_).first->second;
   std::optional<std::uint64_t> step;
-  Event event = detail::to_event(from, frames, channel, options_.limits, step);
+  Event event = detail::to_event(from, frames, channel, options_.limits, step,
+                                 in_place_ ? shared_parts : nullptr);
   if (step) last_step_[from] = *step;
   return event;
 }
@@ -273,7 +285,8 @@ ZmqDealer::ZmqDealer(zmq::context_t& context, const std::string& endpoint, std::
     : role_(std::move(role)),
       options_(std::move(options)),
       socket_(context, zmq::socket_type::dealer),
-      borrowed_(std::make_shared<std::atomic<std::size_t>>(0)) {
+      borrowed_(std::make_shared<std::atomic<std::size_t>>(0)),
+      in_place_(!endpoint.starts_with("inproc://")) {
   if (role_.empty() || role_ == coupler_role || role_.size() > 255) {
     throw plexus::Error("invalid participant role '" + role_ + "'",
                         "use 'fluid' or 'membrane/<index>' (1-255 characters, not 'coupler')");
@@ -315,17 +328,13 @@ std::optional<Event> ZmqDealer::poll(milliseconds timeout) {
       if (auto e = read_monitor()) return e;
     }
     if (items[0].revents & ZMQ_POLLIN) {
-      std::vector<zmq::message_t> parts;
-      do {
-        zmq::message_t part;
-        if (!socket_.recv(part, zmq::recv_flags::dontwait)) break;
-        parts.push_back(std::move(part));
-      } while (parts.back().more());
-      if (!parts.empty()) {
+      const auto parts = receive_parts(socket_);
+      if (!parts->empty()) {
         std::vector<std::span<const std::byte>> frames;
-        for (const auto& p : parts) frames.emplace_back(static_cast<const std::byte*>(p.data()), p.size());
+        for (const auto& p : *parts) frames.emplace_back(static_cast<const std::byte*>(p.data()), p.size());
         std::optional<std::uint64_t> step;
-        Event event = detail::to_event(coupler_role, frames, channel_, options_.limits, step);
+        Event event = detail::to_event(coupler_role, frames, channel_, options_.limits, step,
+                                       in_place_ ? parts : nullptr);
         if (step) last_step_ = step;
         return event;
       }

@@ -4,14 +4,18 @@
 //   2. forward them to the fluid (origin = the membrane), then STEP to the fluid; collect one
 //      VELOCITIES(n) per membrane and STEP_DONE(n+1)
 //   3. forward each VELOCITIES to its membrane; collect STEP_DONE(n+1)
-// with OUTPUT and CHECKPOINT between steps when due. Transport-agnostic: the programs pass a
-// ZeroMQ router, the tests the in-process fake.
+// with OUTPUT and CHECKPOINT between steps when due. With a participant that announced
+// streamed steps (protocol 1.1, section 4.2.1) the loop sends fewer messages: a membrane answers
+// VELOCITIES(n) with POSITIONS_FORCES(n+1), so it gets STEP only for the loop's first step; the
+// fluid steps on the last forwarded POSITIONS_FORCES (then_step) and sends no STEP_DONE.
+// Transport-agnostic: the programs pass a ZeroMQ router, the tests the in-process fake.
 #pragma once
 #include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -82,6 +86,8 @@ class StepLoop {
   void output(std::uint64_t n, double t);
   void checkpoint(std::uint64_t n, double t);
   void step(std::uint64_t n, double t);
+  // Records compute_s of the message that ended the participant's step.
+  void report(const std::string& role, const protocol::Message& end_of_step);
   void progress(std::uint64_t n, std::uint64_t last, double t, bool final);
 
   transport::Endpoint& endpoint_;
@@ -91,6 +97,8 @@ class StepLoop {
   double dt_ = 0;
   std::uint64_t first_step_ = 0, current_step_ = 0;
   std::map<std::string, std::vector<protocol::Message>> early_;  // arrived before they were waited for
+  std::set<std::string> streamed_;                     // roles driven with streamed steps
+  std::map<std::string, protocol::Message> next_nodes_;  // POSITIONS_FORCES(n+1) of streamed membranes
   LoopSummary summary_;
   std::chrono::steady_clock::time_point start_, last_progress_;
 };

@@ -22,7 +22,8 @@ struct Options {
   std::chrono::milliseconds heartbeat{1000};         // ZeroMQ heartbeat interval; a peer silent
                                                      // for 3 intervals is lost
   std::optional<transport::CurveClient> curve;
-  std::vector<std::string> capabilities{"checkpoint", "output"};
+  std::vector<std::string> capabilities{"checkpoint", "output"};  // add protocol::streamed_steps
+                                                                 // when the solver implements 4.2.1
 };
 
 // The run ended by an ABORT from the coupler (origin and reason in the message).
@@ -46,12 +47,17 @@ class Participant {
   // The coupler's run directory (WELCOME key run_directory; "." from a coupler that does not
   // send it): where a participant writes what it leaves behind on a fault.
   const std::string& run_directory() const { return run_directory_; }
+  // The coupler confirmed streamed steps (WELCOME key streamed_steps; only when HELLO listed the
+  // capability protocol::streamed_steps in Options::capabilities): docs/protocol.md 4.2.1.
+  bool streamed_steps() const { return welcome_.streamed_steps; }
 
   // CONFIG: the config was accepted (derived parameters for the coupler).
   void accept(const protocol::ConfigAccepted& config);
   // The next request of the coupler. ERROR replies to refused messages are sent here;
   // throws Aborted on ABORT, plexus::Error when the coupler is lost.
   protocol::Message next();
+  // STEP_DONE, POSITIONS_FORCES and VELOCITIES (the messages that end a step) get the key
+  // compute_s: the seconds this process has computed so far, not waited for the coupler.
   void send(const protocol::Message& message);
   // ERROR for a valid message that has no place here ("expected" lists what would have).
   void refuse(const protocol::Message& message, const std::string& expected);

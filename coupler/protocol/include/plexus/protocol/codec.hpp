@@ -3,6 +3,7 @@
 #pragma once
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -34,8 +35,11 @@ Frames encode(const Message& message);
 
 // Decodes frames as received (any alignment); field payloads are copied into aligned
 // storage. Checks magic, version, type, sizes and descriptors; throws DecodeError.
-// Session and sequence are checked by Channel.
-Message decode(std::span<const std::span<const std::byte>> frames, const Limits& limits = {});
+// Session and sequence are checked by Channel. With `keep` (an owner of the frames' memory, e.g.
+// the transport's received messages), payloads that are 8-byte aligned are used in place and
+// share `keep` instead of being copied (Field::adopt).
+Message decode(std::span<const std::span<const std::byte>> frames, const Limits& limits = {},
+               std::shared_ptr<const void> keep = {});
 
 // Reads only frame 0 (e.g. to name the type of a message whose body is refused).
 Header decode_header(std::span<const std::byte> frame0);

@@ -19,7 +19,7 @@
 namespace plexus::protocol {
 
 inline constexpr std::uint16_t version_major = 1;  // a different major is refused
-inline constexpr std::uint16_t version_minor = 0;  // any minor of the same major is accepted
+inline constexpr std::uint16_t version_minor = 1;  // any minor of the same major is accepted
 
 // Message types (docs/protocol.md §4). Codes are part of the wire format: never renumber.
 enum class MessageType : std::uint16_t {
@@ -84,6 +84,9 @@ class Field {
   static Field borrow_bytes(std::string name, std::span<const std::byte> bytes);
   // Copy a payload (little-endian, any alignment) into owned aligned storage.
   static Field copy(FieldDescriptor descriptor, std::span<const std::byte> payload);
+  // An owned field on a received payload in place: no copy when the payload is 8-byte aligned
+  // (`keep` holds its memory, e.g. the transport's frames), a copy as above when it is not.
+  static Field adopt(FieldDescriptor descriptor, std::span<const std::byte> payload, std::shared_ptr<const void> keep);
 
   const FieldDescriptor& descriptor() const { return descriptor_; }
   const std::string& name() const { return descriptor_.name; }

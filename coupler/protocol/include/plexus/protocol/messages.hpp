@@ -16,6 +16,11 @@ std::uint64_t new_session_id();
 // Throws DecodeError(unexpected_type) "expected HELLO, got STEP".
 void expect(const Message& message, MessageType expected);
 
+// The capability a participant lists in HELLO when it can take streamed steps (docs/protocol.md
+// 4.2.1, protocol 1.1): a membrane answers VELOCITIES(n) with POSITIONS_FORCES(n+1), a fluid steps
+// on the POSITIONS_FORCES marked then_step. The coupler confirms it in WELCOME.
+inline constexpr std::string_view streamed_steps = "streamed_steps";
+
 // HELLO: the first message of a participant.
 struct Hello {
   std::string role;                       // "fluid", "membrane/0"; equals the routing id
@@ -31,6 +36,7 @@ struct Welcome {
   std::uint64_t session = 0;
   std::string config;   // the participant's part of the scene, TOML text
   std::string units = "SI";
+  bool streamed_steps = false;  // the coupler drives this participant with streamed steps
 };
 Message make_welcome(const Welcome& welcome, std::vector<Field> attachments = {});
 Welcome read_welcome(const Message& message);
@@ -59,10 +65,16 @@ Message make_positions_forces(std::uint64_t step, double time, double dt,
 // POSITIONS_FORCES it answers.
 Message make_velocities(std::uint64_t step, double time, double dt,
                         std::span<const double> velocities, std::string origin = {});
+// The coupler's copy of a received POSITIONS_FORCES or VELOCITIES for the other participant:
+// same header and arrays (received arrays are owned, so the copy shares them: nothing is copied
+// or borrowed), and the map {origin}. then_step marks the last POSITIONS_FORCES of step n for a
+// fluid with streamed steps: it stands in for STEP(n).
+Message forward_node_data(const Message& received, std::string origin, bool then_step = false);
 // Node data of POSITIONS_FORCES / VELOCITIES, checked: 3 components, equal counts, units.
 struct NodeData {
   std::span<const double> positions, forces, velocities;  // the ones the type carries
   std::string origin;
+  bool then_step = false;  // POSITIONS_FORCES: the fluid steps after spreading it
 };
 NodeData read_node_data(const Message& message);
 

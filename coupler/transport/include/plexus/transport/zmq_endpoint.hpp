@@ -80,6 +80,8 @@ class ZmqRouter final : public Endpoint {
   std::map<std::string, std::uint64_t> last_step_;
   std::map<int, std::string> peer_of_fd_;  // from ZMQ_SRCFD of received messages
   ReleaseCounter borrowed_;
+  bool in_place_;  // arrays decoded in their received frames: not over inproc://, where a frame is
+                   // the sender's own (possibly borrowed) memory
 };
 
 // A participant's socket, connected to the coupler's endpoint with routing id `role`.
@@ -104,6 +106,7 @@ class ZmqDealer final : public Endpoint {
   std::optional<std::uint64_t> last_step_;
   bool auth_reported_ = false;
   ReleaseCounter borrowed_;
+  bool in_place_;  // as in ZmqRouter
 };
 
 }  // namespace plexus::transport
