@@ -1,10 +1,12 @@
 // Lattice Boltzmann solver on the fluid cells' bricks only, with AA-pattern streaming in place.
 //
-// Storage: bricks of kernels::lanes cells along x (lbm_sweep.hpp). A brick holding a fluid cell
-// is a fluid brick; the bricks next to a fluid brick (26 neighbours, one brick beyond the box
-// on every side) are stored too, as ghost slots; every other brick (solid away from the flow) is
-// neither stored nor updated. One array of populations, structure of arrays, f[i * stride +
-// slot], slot = 8 * (storage number of the brick) + (x mod 8).
+// Storage: bricks of kernels::lanes cells along one axis A (lbm_sweep.hpp), the axis along which
+// the geometry needs the fewest stored bricks (the extrusion axis of a mask, the axis of pillars).
+// A brick holding a fluid cell is a fluid brick; the bricks next to a fluid brick (26 neighbours,
+// wrapped across periodic faces of the two other axes, and one brick beyond the box elsewhere)
+// are stored too, as ghost slots; every other brick (solid away from the flow) is neither stored
+// nor updated. One array of populations, structure of arrays, f[i * stride + slot],
+// slot = 8 * (storage number of the brick) + (position along A mod 8).
 //
 // AA pattern (Bailey, Myre, Walsh, Lilja & Saar, ICPP 2009, "Accelerating lattice Boltzmann
 // fluid flow simulations using graphics processors", sec. 4):
@@ -17,8 +19,9 @@
 //   halfway bounce-back (Ladd, J. Fluid Mech. 271, 285 (1994)), for solid cells, walls, moving
 //   walls and the inlet: after an even step (i, x + c_i) <- (opposite(i), x) + delta, after an
 //   odd step (opposite(i), x) <- (i, x + c_i) + delta, so f_opp(i)(x, t + 1) = f*_i(x, t) + delta;
-//   periodic faces: (i, x + c_i) <- (i, image) after an even step, (i, image) <- (i, x + c_i)
-//   after an odd one, image = x + c_i wrapped into the box.
+//   periodic faces across A: (i, x + c_i) <- (i, image) after an even step, (i, image) <-
+//   (i, x + c_i) after an odd one, image = x + c_i wrapped into the box (the rows of the other
+//   two axes are wrapped in the brick table itself).
 // No copy's source is another's destination, and every source is written by a fluid cell, so the
 // copies run in any order, and the values computed in the solid lanes of fluid bricks never reach
 // a fluid cell.
@@ -182,7 +185,11 @@ class LbmSolver final : public FluidSolver {
   const std::int32_t* fluid_index() const override { return dense_to_slot_.data(); }
   std::array<int, 3> coordinates(std::int32_t cell) const override {
     const std::array<int, 3> b = brick_position(static_cast<std::size_t>(cell) / kernels::lanes);
-    return {kernels::lanes * b[0] + cell % kernels::lanes, b[1], b[2]};
+    std::array<int, 3> p;
+    p[axis_] = kernels::lanes * b[0] + cell % kernels::lanes;
+    p[(axis_ + 1) % 3] = b[1];
+    p[(axis_ + 2) % 3] = b[2];
+    return p;
   }
   ForceField& force_field() override { return force_; }
 
@@ -291,22 +298,33 @@ class LbmSolver final : public FluidSolver {
     return a.k < b.k ? a : b;
   }
 
-  // Brick (bx, y, z), bx = -1 .. nbx, y = -1 .. ny, z = -1 .. nz, in the grid of bricks around the box.
-  std::size_t brick_key(int bx, int y, int z) const {
-    return static_cast<std::size_t>(bx + 1) +
-           brick_dims_[0] * (static_cast<std::size_t>(y + 1) + brick_dims_[1] * static_cast<std::size_t>(z + 1));
+  // Brick (ba, b, c) of the grid of bricks around the box: ba = -1 .. nba along the brick axis,
+  // b and c = -1 .. n along the two other axes (A + 1, A + 2 mod 3).
+  std::size_t brick_key(int ba, int b, int c) const {
+    return static_cast<std::size_t>(ba + 1) +
+           brick_dims_[0] * (static_cast<std::size_t>(b + 1) + brick_dims_[1] * static_cast<std::size_t>(c + 1));
   }
   std::array<int, 3> brick_position(std::size_t brick) const {
     const std::size_t key = brick_key_[brick];
     return {static_cast<int>(key % brick_dims_[0]) - 1, static_cast<int>(key / brick_dims_[0] % brick_dims_[1]) - 1,
             static_cast<int>(key / (brick_dims_[0] * brick_dims_[1])) - 1};
   }
-  // The slot of cell (x, y, z), x = -1 .. 8 nbx, y = -1 .. ny, z = -1 .. nz, next to a fluid brick.
-  std::size_t slot_at(int x, int y, int z) const {
-    const int bx = x >= 0 ? x / kernels::lanes : -1;
-    return static_cast<std::size_t>(kernels::lanes) * brick_slot_[brick_key(bx, y, z)] +
-           static_cast<std::size_t>(x - kernels::lanes * bx);
+  // The slot of the cell at p (one cell beyond the box at most, wrapped across periodic faces of
+  // the row axes), which is next to a fluid brick.
+  std::size_t slot_at(const std::array<int, 3>& p) const {
+    const int a = p[axis_], ba = a >= 0 ? a / kernels::lanes : -1;
+    return static_cast<std::size_t>(kernels::lanes) *
+               brick_slot_[brick_key(ba, wrap_row(p[(axis_ + 1) % 3], (axis_ + 1) % 3),
+                                     wrap_row(p[(axis_ + 2) % 3], (axis_ + 2) % 3))] +
+           static_cast<std::size_t>(a - kernels::lanes * ba);
   }
+  // A row coordinate v along axis `axis` other than the brick axis, wrapped if that axis is periodic.
+  int wrap_row(int v, int axis) const {
+    const int n = size(axis);
+    if (geo_.faces[2 * axis].kind != BoundaryKind::Periodic || (v >= 0 && v < n)) return v;
+    return (v + n) % n;
+  }
+  int size(int axis) const { return axis == 0 ? geo_.nx : axis == 1 ? geo_.ny : geo_.nz; }
   std::size_t dense_index(std::int32_t cell) const {
     const std::array<int, 3> p = coordinates(cell);
     return geo_.index(p[0], p[1], p[2]);
@@ -316,8 +334,9 @@ class LbmSolver final : public FluidSolver {
   std::size_t read_index(std::int32_t cell, int i) const {
     if (steps_ % 2 == 0) return static_cast<std::size_t>(i) * stride_ + cell;
     const kernels::BrickRows& b = rows_[fluid_brick_[cell / kernels::lanes]];
-    return static_cast<std::size_t>(L::opposite[i]) * stride_ + b.row[kernels::row_of(-L::c[i][1], -L::c[i][2])] +
-           cell % kernels::lanes - L::c[i][0];
+    const int a = axis_, ca = L::c[i][a], cb = L::c[i][(a + 1) % 3], cc = L::c[i][(a + 2) % 3];
+    return static_cast<std::size_t>(L::opposite[i]) * stride_ + b.row[kernels::row_of(-cb, -cc)] +
+           cell % kernels::lanes - ca;
   }
 
   // Body force plus the immersed-boundary force of a cell, or nullptr where both are zero.
@@ -361,8 +380,17 @@ class LbmSolver final : public FluidSolver {
     else
       sweep<Even, Collision::TRT>();
   }
-
   template <bool Even, Collision C>
+  void sweep() {
+    if (axis_ == 0)
+      sweep<Even, C, 0>();
+    else if (axis_ == 1)
+      sweep<Even, C, 1>();
+    else
+      sweep<Even, C, 2>();
+  }
+
+  template <bool Even, Collision C, int A>
   void sweep() {
     using kernels::Forcing;
     const kernels::Sweep s{f_.data(), stride_};
@@ -378,13 +406,13 @@ class LbmSolver final : public FluidSolver {
       std::memcpy(&any_touched, touched + rows.row[kernels::row_of(0, 0)], sizeof any_touched);
       switch (any_touched != 0 ? Forcing::Field : untouched) {
         case Forcing::None:
-          kernels::collide_stream_brick<L, C, Forcing::None, Even>(s, rows, fluid_lanes_[b], relax_, force);
+          kernels::collide_stream_brick<L, C, Forcing::None, Even, A>(s, rows, fluid_lanes_[b], relax_, force);
           break;
         case Forcing::Uniform:
-          kernels::collide_stream_brick<L, C, Forcing::Uniform, Even>(s, rows, fluid_lanes_[b], relax_, force);
+          kernels::collide_stream_brick<L, C, Forcing::Uniform, Even, A>(s, rows, fluid_lanes_[b], relax_, force);
           break;
         case Forcing::Field:
-          kernels::collide_stream_brick<L, C, Forcing::Field, Even>(s, rows, fluid_lanes_[b], relax_, force);
+          kernels::collide_stream_brick<L, C, Forcing::Field, Even, A>(s, rows, fluid_lanes_[b], relax_, force);
           break;
       }
     }
@@ -400,28 +428,64 @@ class LbmSolver final : public FluidSolver {
     }
   }
 
-  // The bricks: fluid bricks and their neighbours, numbered along x, then y, then z.
-  void build_bricks() {
-    const int nbx = (geo_.nx + kernels::lanes - 1) / kernels::lanes;
-    brick_dims_ = {static_cast<std::size_t>(nbx) + 2, static_cast<std::size_t>(geo_.ny) + 2,
-                   static_cast<std::size_t>(geo_.nz) + 2};
-    const std::size_t keys = brick_dims_[0] * brick_dims_[1] * brick_dims_[2];
-    std::vector<std::uint8_t> lanes_of(keys, 0), stored(keys, 0);
+  // Fluid bricks and stored bricks for bricks along axis `axis`: lanes_of[key] has bit l set for
+  // each fluid lane, stored[key] for every brick the sweep touches.
+  struct BrickPlan {
+    int axis;
+    std::array<std::size_t, 3> dims;
+    std::vector<std::uint8_t> lanes_of, stored;
+    std::size_t stored_count = 0;
+  };
+  BrickPlan plan_bricks(int axis) {
+    axis_ = axis;
+    const int na = size(axis), nb = size((axis + 1) % 3), nc = size((axis + 2) % 3);
+    const int nba = (na + kernels::lanes - 1) / kernels::lanes;
+    BrickPlan plan;
+    plan.axis = axis;
+    brick_dims_ = plan.dims = {static_cast<std::size_t>(nba) + 2, static_cast<std::size_t>(nb) + 2,
+                               static_cast<std::size_t>(nc) + 2};
+    const std::size_t keys = plan.dims[0] * plan.dims[1] * plan.dims[2];
+    plan.lanes_of.assign(keys, 0);
+    plan.stored.assign(keys, 0);
     for (int z = 0; z < geo_.nz; ++z)
       for (int y = 0; y < geo_.ny; ++y)
         for (int x = 0; x < geo_.nx; ++x)
-          if (!geo_.is_solid(x, y, z))
-            lanes_of[brick_key(x / kernels::lanes, y, z)] |= static_cast<std::uint8_t>(1u << (x % kernels::lanes));
-    for (int z = 0; z < geo_.nz; ++z)
-      for (int y = 0; y < geo_.ny; ++y)
-        for (int bx = 0; bx < nbx; ++bx)
-          if (lanes_of[brick_key(bx, y, z)])
-            for (int dz = -1; dz <= 1; ++dz)
-              for (int dy = -1; dy <= 1; ++dy)
-                for (int dx = -1; dx <= 1; ++dx) stored[brick_key(bx + dx, y + dy, z + dz)] = 1;
+          if (!geo_.is_solid(x, y, z)) {
+            const int p[3] = {x, y, z};
+            const int a = p[axis];
+            plan.lanes_of[brick_key(a / kernels::lanes, p[(axis + 1) % 3], p[(axis + 2) % 3])] |=
+                static_cast<std::uint8_t>(1u << (a % kernels::lanes));
+          }
+    for (int c = 0; c < nc; ++c)
+      for (int b = 0; b < nb; ++b)
+        for (int ba = 0; ba < nba; ++ba)
+          if (plan.lanes_of[brick_key(ba, b, c)])
+            for (int dc = -1; dc <= 1; ++dc)
+              for (int db = -1; db <= 1; ++db)
+                for (int da = -1; da <= 1; ++da) {
+                  std::uint8_t& s = plan.stored[brick_key(ba + da, wrap_row(b + db, (axis + 1) % 3),
+                                                          wrap_row(c + dc, (axis + 2) % 3))];
+                  plan.stored_count += !s;
+                  s = 1;
+                }
+    return plan;
+  }
+
+  // The bricks along the axis with the fewest stored bricks (ties: the lower axis), numbered
+  // along that axis, then the next, then the last.
+  void build_bricks() {
+    BrickPlan plan = plan_bricks(0);
+    for (int axis = 1; axis < 3; ++axis) {
+      if (params_.brick_axis >= 0 && params_.brick_axis != axis) continue;
+      BrickPlan other = plan_bricks(axis);
+      if (params_.brick_axis == axis || other.stored_count < plan.stored_count) plan = std::move(other);
+    }
+    axis_ = plan.axis;
+    brick_dims_ = plan.dims;
+    const std::size_t keys = plan.dims[0] * plan.dims[1] * plan.dims[2];
     brick_slot_.assign(keys, -1);
     for (std::size_t key = 0; key < keys; ++key)
-      if (stored[key]) {
+      if (plan.stored[key]) {
         brick_slot_[key] = static_cast<std::int32_t>(brick_key_.size());
         brick_key_.push_back(key);
       }
@@ -434,15 +498,16 @@ class LbmSolver final : public FluidSolver {
     // in 27 concurrent streams alias in the caches and the load-store unit.
     stride_ = slots + 16;
     fluid_brick_.assign(brick_key_.size(), -1);
+    const int row_b = (axis_ + 1) % 3, row_c = (axis_ + 2) % 3;
     for (std::size_t brick = 0; brick < brick_key_.size(); ++brick) {
-      const std::uint8_t fluid = lanes_of[brick_key_[brick]];
+      const std::uint8_t fluid = plan.lanes_of[brick_key_[brick]];
       if (!fluid) continue;
       const std::array<int, 3> p = brick_position(brick);
       kernels::BrickRows r;
-      for (int dz = -1; dz <= 1; ++dz)
-        for (int dy = -1; dy <= 1; ++dy)
-          r.row[kernels::row_of(dy, dz)] =
-              static_cast<std::uint32_t>(kernels::lanes * brick_slot_[brick_key(p[0], p[1] + dy, p[2] + dz)]);
+      for (int dc = -1; dc <= 1; ++dc)
+        for (int db = -1; db <= 1; ++db)
+          r.row[kernels::row_of(db, dc)] = static_cast<std::uint32_t>(
+              kernels::lanes * brick_slot_[brick_key(p[0], wrap_row(p[1] + db, row_b), wrap_row(p[2] + dc, row_c))]);
       fluid_brick_[brick] = static_cast<std::int32_t>(rows_.size());
       rows_.push_back(r);
       fluid_lanes_.push_back(fluid);
@@ -451,28 +516,26 @@ class LbmSolver final : public FluidSolver {
     for (int z = 0; z < geo_.nz; ++z)
       for (int y = 0; y < geo_.ny; ++y)
         for (int x = 0; x < geo_.nx; ++x)
-          if (!geo_.is_solid(x, y, z)) dense_to_slot_[geo_.index(x, y, z)] = static_cast<std::int32_t>(slot_at(x, y, z));
+          if (!geo_.is_solid(x, y, z)) dense_to_slot_[geo_.index(x, y, z)] = static_cast<std::int32_t>(slot_at({x, y, z}));
     for (std::size_t brick = 0; brick < brick_key_.size(); ++brick)
       for (int l = 0; l < kernels::lanes; ++l)
-        if (lanes_of[brick_key_[brick]] >> l & 1) fluid_slots_.push_back(static_cast<std::int32_t>(kernels::lanes * brick + l));
+        if (plan.lanes_of[brick_key_[brick]] >> l & 1)
+          fluid_slots_.push_back(static_cast<std::int32_t>(kernels::lanes * brick + l));
   }
 
   // The links of fluid cells to anything but a fluid cell, and the outlet cells.
   void build_links() {
-    const int size[3] = {geo_.nx, geo_.ny, geo_.nz};
     for (std::int32_t cell : fluid_slots_) {
       const std::array<int, 3> p = coordinates(cell);
       for (int i = 1; i < L::q; ++i) {
         int t[3], image[3];
         BoundaryKind crossed = BoundaryKind::Periodic;
-        bool beyond = false;
         for (int a = 0; a < 3; ++a) {
           t[a] = image[a] = p[a] + L::c[i][a];
-          if (t[a] >= 0 && t[a] < size[a]) continue;
-          beyond = true;
+          if (t[a] >= 0 && t[a] < size(a)) continue;
           const FaceBoundary& face = geo_.faces[2 * a + (t[a] < 0 ? 0 : 1)];
           if (face.kind == BoundaryKind::Periodic) {
-            image[a] = (t[a] + size[a]) % size[a];
+            image[a] = (t[a] + size(a)) % size(a);
             continue;
           }
           // A link through an edge or corner of the box takes the strictest face: walls, then
@@ -480,11 +543,14 @@ class LbmSolver final : public FluidSolver {
           // outlet (whose populations apply_outlet() overwrites after the copies).
           if (crossed == BoundaryKind::Periodic || rank(face.kind) < rank(crossed)) crossed = face.kind;
         }
+        // Fluid to fluid streams inside the sweep, also across a periodic face of the row axes
+        // (the brick table wraps those rows); the ghost is the slot the sweep writes for the link:
+        // x + c_i, wrapped across the row axes only.
         const bool fluid_image = crossed == BoundaryKind::Periodic && !geo_.is_solid(image[0], image[1], image[2]);
-        if (!beyond && fluid_image) continue;  // streams inside the sweep
-        const std::size_t ghost = static_cast<std::size_t>(i) * stride_ + slot_at(t[0], t[1], t[2]);
+        if (fluid_image && t[axis_] == image[axis_]) continue;
+        const std::size_t ghost = static_cast<std::size_t>(i) * stride_ + slot_at({t[0], t[1], t[2]});
         if (fluid_image) {
-          links_.push_back({ghost, static_cast<std::size_t>(i) * stride_ + slot_at(image[0], image[1], image[2]), 0.0});
+          links_.push_back({ghost, static_cast<std::size_t>(i) * stride_ + slot_at({image[0], image[1], image[2]}), 0.0});
           continue;
         }
         std::array<double, 3> uw{0, 0, 0};
@@ -524,10 +590,9 @@ class LbmSolver final : public FluidSolver {
 
   // The axis through whose face of the given kind the link (p, i) leaves the box.
   int which_face_axis(const std::array<int, 3>& p, int i, BoundaryKind kind) const {
-    const int size[3] = {geo_.nx, geo_.ny, geo_.nz};
     for (int a = 0; a < 3; ++a) {
       const int t = p[a] + L::c[i][a];
-      if ((t < 0 || t >= size[a]) && geo_.faces[2 * a + (t < 0 ? 0 : 1)].kind == kind) return a;
+      if ((t < 0 || t >= size(a)) && geo_.faces[2 * a + (t < 0 ? 0 : 1)].kind == kind) return a;
     }
     return 0;
   }
@@ -536,6 +601,7 @@ class LbmSolver final : public FluidSolver {
   FluidParams params_;
   kernels::Relaxation relax_;
   bool has_body_force_ = false;
+  int axis_ = 0;                               // the brick axis A
   std::array<std::size_t, 3> brick_dims_{};   // the grid of bricks around the box
   std::vector<std::int32_t> brick_slot_;       // brick_key -> storage number of the brick, -1 not stored
   std::vector<std::size_t> brick_key_;         // storage number -> brick_key

@@ -1,6 +1,6 @@
 // The SIMD collide-and-stream sweep (lbm_sweep.hpp) against the per-cell reference kernels
 // (lbm_kernels.hpp) on a random state, for every lattice, collision and forcing, on both AA
-// parities, for bricks of fluid cells only and bricks with solid lanes. Each brick streams with
+// parities, for bricks along each axis, of fluid cells only and with solid lanes. Each brick streams with
 // nine random rows of bricks (the odd step reads and writes the neighbours of lane 0 and lane 7
 // in the bricks before and after a row's brick), so every lane shift of every direction is
 // checked against the slot the reference computes cell by cell.
@@ -24,17 +24,18 @@ using kernels::lanes;
 constexpr std::size_t bricks = 40;
 constexpr std::size_t stride = bricks * lanes + 16;
 
-// Storage index of f_i read (write = false) or written by lane l of the brick with rows r.
-template <class L, bool Even>
+// Storage index of f_i read (write = false) or written by lane l of the brick with rows r, for
+// bricks along axis A.
+template <class L, bool Even, int A>
 std::size_t slot(const kernels::BrickRows& r, int i, int l, bool write) {
   const int o = L::opposite[i];
   if (Even) return (write ? o : i) * stride + r.row[kernels::row_of(0, 0)] + l;
   const int sign = write ? 1 : -1;
-  return (write ? i : o) * stride + r.row[kernels::row_of(sign * L::c[i][1], sign * L::c[i][2])] + l +
-         sign * L::c[i][0];
+  const int ca = L::c[i][A], cb = L::c[i][(A + 1) % 3], cc = L::c[i][(A + 2) % 3];
+  return (write ? i : o) * stride + r.row[kernels::row_of(sign * cb, sign * cc)] + l + sign * ca;
 }
 
-template <class L, Collision C, Forcing F, bool Even>
+template <class L, Collision C, Forcing F, bool Even, int A>
 void expect_brick_matches_reference(std::uint8_t fluid_lanes, std::mt19937& rng) {
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
   std::vector<double> f(stride * L::q), field(3 * stride);
@@ -54,7 +55,7 @@ void expect_brick_matches_reference(std::uint8_t fluid_lanes, std::mt19937& rng)
   std::vector<double> reference = f;
   for (int l = 0; l < lanes; ++l) {
     double cell[L::q], g[3];
-    for (int i = 0; i < L::q; ++i) cell[i] = initial[slot<L, Even>(rows, i, l, false)];
+    for (int i = 0; i < L::q; ++i) cell[i] = initial[slot<L, Even, A>(rows, i, l, false)];
     const std::size_t own = rows.row[kernels::row_of(0, 0)] + l;
     for (int a = 0; a < 3; ++a) g[a] = force.body[a] + (F == Forcing::Field ? field[3 * own + a] : 0.0);
     if constexpr (C == Collision::BGK)
@@ -62,10 +63,10 @@ void expect_brick_matches_reference(std::uint8_t fluid_lanes, std::mt19937& rng)
     else
       kernels::collide_trt<L>(cell, relax, F == Forcing::None ? nullptr : g);
     const bool fluid = fluid_lanes >> l & 1;
-    for (int i = 0; i < L::q; ++i) reference[slot<L, Even>(rows, i, l, true)] = fluid ? cell[i] : L::w[i];
+    for (int i = 0; i < L::q; ++i) reference[slot<L, Even, A>(rows, i, l, true)] = fluid ? cell[i] : L::w[i];
   }
 
-  kernels::collide_stream_brick<L, C, F, Even>(kernels::Sweep{f.data(), stride}, rows, fluid_lanes, relax, force);
+  kernels::collide_stream_brick<L, C, F, Even, A>(kernels::Sweep{f.data(), stride}, rows, fluid_lanes, relax, force);
 
   double worst = 0, moved = 0;
   for (std::size_t k = 0; k < f.size(); ++k) {
@@ -73,28 +74,35 @@ void expect_brick_matches_reference(std::uint8_t fluid_lanes, std::mt19937& rng)
     moved = std::max(moved, std::abs(initial[k] - reference[k]));
   }
   EXPECT_LT(worst, 1e-14) << L::name << (C == Collision::BGK ? " BGK" : " TRT") << " forcing " << int(F)
-                          << (Even ? " even" : " odd") << " step, fluid lanes " << int(fluid_lanes);
+                          << (Even ? " even" : " odd") << " step, fluid lanes " << int(fluid_lanes) << ", axis " << A;
   EXPECT_GT(moved, 1e-3);  // the step changed the state: the comparison is not of untouched arrays
 }
 
-template <class L, Collision C>
+template <class L, Collision C, int A>
 void expect_all_variants(std::mt19937& rng) {
   for (std::uint8_t fluid_lanes : {std::uint8_t{0xff}, std::uint8_t{0b10110010}}) {
-    expect_brick_matches_reference<L, C, Forcing::None, true>(fluid_lanes, rng);
-    expect_brick_matches_reference<L, C, Forcing::None, false>(fluid_lanes, rng);
-    expect_brick_matches_reference<L, C, Forcing::Uniform, true>(fluid_lanes, rng);
-    expect_brick_matches_reference<L, C, Forcing::Uniform, false>(fluid_lanes, rng);
-    expect_brick_matches_reference<L, C, Forcing::Field, true>(fluid_lanes, rng);
-    expect_brick_matches_reference<L, C, Forcing::Field, false>(fluid_lanes, rng);
+    expect_brick_matches_reference<L, C, Forcing::None, true, A>(fluid_lanes, rng);
+    expect_brick_matches_reference<L, C, Forcing::None, false, A>(fluid_lanes, rng);
+    expect_brick_matches_reference<L, C, Forcing::Uniform, true, A>(fluid_lanes, rng);
+    expect_brick_matches_reference<L, C, Forcing::Uniform, false, A>(fluid_lanes, rng);
+    expect_brick_matches_reference<L, C, Forcing::Field, true, A>(fluid_lanes, rng);
+    expect_brick_matches_reference<L, C, Forcing::Field, false, A>(fluid_lanes, rng);
   }
+}
+
+template <class L, Collision C>
+void expect_all_axes(std::mt19937& rng) {
+  expect_all_variants<L, C, 0>(rng);
+  expect_all_variants<L, C, 1>(rng);
+  expect_all_variants<L, C, 2>(rng);
 }
 
 TEST(LbmSweep, MatchesThePerCellReferenceKernelsToRoundOff) {
   std::mt19937 rng(20240611);
-  expect_all_variants<D3Q19, Collision::BGK>(rng);
-  expect_all_variants<D3Q19, Collision::TRT>(rng);
-  expect_all_variants<D3Q27, Collision::BGK>(rng);
-  expect_all_variants<D3Q27, Collision::TRT>(rng);
+  expect_all_axes<D3Q19, Collision::BGK>(rng);
+  expect_all_axes<D3Q19, Collision::TRT>(rng);
+  expect_all_axes<D3Q27, Collision::BGK>(rng);
+  expect_all_axes<D3Q27, Collision::TRT>(rng);
 }
 
 }  // namespace

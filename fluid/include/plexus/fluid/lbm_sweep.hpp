@@ -2,11 +2,13 @@
 // `lanes` cells at once, one SIMD lane per cell. Same equations, same AA pattern (see
 // lbm_solver.cpp), over the structure-of-arrays populations f[i * stride + slot].
 //
-// Bricks: the cells x = 8 bx .. 8 bx + 7 of one row (y, z) share one brick, stored as one aligned
-// block of `lanes` slots per direction; the bricks of a row are stored consecutively, and every
-// brick next to a brick with fluid is stored (solid and beyond the box: ghost slots, see
-// lbm_solver.cpp). So the slots a brick streams from and to in direction i are always `lanes`
-// consecutive slots of two neighbouring bricks of the row (y + c_iy, z + c_iz), shifted by c_ix:
+// Bricks: the cells a = 8 ba .. 8 ba + 7 along the brick axis A (x, y or z, chosen per geometry)
+// of one row (b, c) of the two other axes B = A + 1, C = A + 2 (mod 3) share one brick, stored as
+// one aligned block of `lanes` slots per direction; the bricks of a row are stored
+// consecutively, and every brick next to a brick with fluid is stored (solid and beyond the box:
+// ghost slots, see lbm_solver.cpp). So the slots a brick streams from and to in direction i are
+// always `lanes` consecutive slots of two neighbouring bricks of the row (b + c_iB, c + c_iC),
+// shifted by c_iA:
 //   even step: read f_i at (i, x), write the post-collision f*_i to (opposite(i), x);
 //   odd step:  read f_i at (opposite(i), x - c_i), write f*_i to (i, x + c_i);
 // each an aligned load or two aligned loads and a lane shift, and one store. No direction of any
@@ -98,12 +100,12 @@ inline void collide_block(Lanes (&f)[L::q], const Relaxation& r, const Lanes* g)
   });
 }
 
-// A brick and the bricks its cells stream with: row[row_of(dy, dz)] is the slot of lane 0 of the
-// brick at (bx, y + dy, z + dz), row_of(0, 0) the brick's own.
+// A brick and the bricks its cells stream with: row[row_of(db, dc)] is the slot of lane 0 of the
+// brick at (ba, b + db, c + dc) (wrapped on periodic axes), row_of(0, 0) the brick's own.
 struct BrickRows {
   std::uint32_t row[9];
 };
-constexpr int row_of(int dy, int dz) { return (dy + 1) + 3 * (dz + 1); }
+constexpr int row_of(int db, int dc) { return (db + 1) + 3 * (dc + 1); }
 
 struct Sweep {
   double* __restrict f;  // populations, f[i * stride + slot]
@@ -136,17 +138,17 @@ inline Lanes load_shifted(const double* from) {
 // cells of the brick, cells beyond the box) are computed along and their results replaced by
 // the lattice weights, so that ghost slots hold finite values.
 // Flattened: every lambda and kernel inlined, so the populations stay in vector registers.
-template <class L, Collision C, Forcing F, bool Even>
+template <class L, Collision C, Forcing F, bool Even, int A>
 [[gnu::flatten]] inline void collide_stream_brick(const Sweep& s, const BrickRows& b, std::uint8_t fluid_lanes,
                                                   const Relaxation& r, const BlockForce& force) {
   const std::size_t own = b.row[row_of(0, 0)];
   Lanes p[L::q];
   for_each_velocity<L::q>([&](auto i) {
-    constexpr int cx = L::c[i][0], cy = L::c[i][1], cz = L::c[i][2];
+    constexpr int ca = L::c[i][A], cb = L::c[i][(A + 1) % 3], cc = L::c[i][(A + 2) % 3];
     if constexpr (Even)
       __builtin_memcpy(&p[i], s.f + i * s.stride + own, sizeof(Lanes));
     else
-      p[i] = load_shifted<-cx>(s.f + L::opposite[i] * s.stride + b.row[row_of(-cy, -cz)]);
+      p[i] = load_shifted<-ca>(s.f + L::opposite[i] * s.stride + b.row[row_of(-cb, -cc)]);
   });
   Lanes g[3] = {};
   if constexpr (F == Forcing::Uniform)
@@ -162,8 +164,8 @@ template <class L, Collision C, Forcing F, bool Even>
     for_each_velocity<L::q>([&](auto i) { p[i] = fluid ? p[i] : Lanes{} + L::w[i]; });
   }
   for_each_velocity<L::q>([&](auto i) {
-    constexpr int cx = L::c[i][0], cy = L::c[i][1], cz = L::c[i][2];
-    const std::size_t to = Even ? L::opposite[i] * s.stride + own : i * s.stride + b.row[row_of(cy, cz)] + cx;
+    constexpr int ca = L::c[i][A], cb = L::c[i][(A + 1) % 3], cc = L::c[i][(A + 2) % 3];
+    const std::size_t to = Even ? L::opposite[i] * s.stride + own : i * s.stride + b.row[row_of(cb, cc)] + ca;
     __builtin_memcpy(s.f + to, &p[i], sizeof(Lanes));
   });
 }

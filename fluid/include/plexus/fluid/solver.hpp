@@ -25,6 +25,7 @@ struct FluidParams {
   std::array<double, 3> body_force{0, 0, 0};      // uniform force density, lattice units
   double rho0 = 1.0;                              // initial density
   double mach_limit = 0.1;                        // |u| / c_s allowed
+  int brick_axis = -1;  // storage bricks along x, y, z (0, 1, 2); -1: the axis storing fewest cells
 };
 
 // What check_stability() found: the first sign that the run is blowing up.
@@ -48,7 +49,8 @@ class FluidSolver {
   virtual const Geometry& geometry() const = 0;
   virtual const FluidParams& params() const = 0;
   virtual std::size_t fluid_cells() const = 0;
-  // Dense map of the whole box (index x + nx (y + ny z)) to a fluid cell, -1 for solid.
+  // Dense map of the whole box (index x + nx (y + ny z)) to a fluid cell, -1 for solid. A cell is
+  // the solver's storage slot: ids are not 0 .. fluid_cells() - 1, and ForceField spans all slots.
   virtual const std::int32_t* fluid_index() const = 0;
   virtual std::array<int, 3> coordinates(std::int32_t cell) const = 0;
 
