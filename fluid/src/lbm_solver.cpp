@@ -24,7 +24,9 @@
 //   two axes are wrapped in the brick table itself).
 // No copy's source is another's destination, and every source is written by a fluid cell, so the
 // copies run in any order, and the values computed in the solid lanes of fluid bricks never reach
-// a fluid cell.
+// a fluid cell. A bounce-back link into a ghost brick (no cell there is swept) is closed right
+// after its own brick, while its slots are in cache; the others after the whole sweep.
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <new>
@@ -87,9 +89,14 @@ struct HugePageAllocator {
 };
 
 // A link from a fluid cell to a ghost slot, closed after each sweep (see the top of this file):
-// after an even step f[ghost] = f[partner] + delta, after an odd step f[partner] = f[ghost] + delta.
+// after an even step f[ghost] = f[partner] (+ delta), after an odd step f[partner] = f[ghost]
+// (+ delta). Population indices fit 32 bits (checked); the links of moving walls and the inlet,
+// the only ones with a delta, are kept apart so that the others take 8 bytes.
 struct Link {
-  std::size_t ghost, partner;
+  std::uint32_t ghost, partner;
+};
+struct MovingLink {
+  std::uint32_t ghost, partner;
   double delta;
 };
 
@@ -415,17 +422,42 @@ class LbmSolver final : public FluidSolver {
           kernels::collide_stream_brick<L, C, Forcing::Field, Even, A>(s, rows, fluid_lanes_[b], relax_, force);
           break;
       }
+      for (std::uint32_t k = brick_links_begin_[b]; k < brick_links_begin_[b + 1]; ++k)
+        close_vector_link<Even>(brick_vector_links_[k]);
     }
     double* const f = f_.data();
-    const std::size_t links = links_.size();
-#pragma omp parallel for schedule(static) if (links >= parallel_threshold)
-    for (std::size_t k = 0; k < links; ++k) {
-      const Link& l = links_[k];
-      if constexpr (Even)
-        f[l.ghost] = f[l.partner] + l.delta;
-      else
-        f[l.partner] = f[l.ghost] + l.delta;
+    const std::size_t links = links_.size(), moving = moving_links_.size(), vectors = vector_links_.size();
+#pragma omp parallel if (links >= parallel_threshold)
+    {
+#pragma omp for schedule(static) nowait
+      for (std::size_t k = 0; k < links; ++k) close_link<Even>(links_[k]);
+#pragma omp for schedule(static) nowait
+      for (std::size_t k = 0; k < vectors; ++k) close_vector_link<Even>(vector_links_[k]);
+#pragma omp for schedule(static)
+      for (std::size_t k = 0; k < moving; ++k) {
+        const MovingLink& l = moving_links_[k];
+        if constexpr (Even)
+          f[l.ghost] = f[l.partner] + l.delta;
+        else
+          f[l.partner] = f[l.ghost] + l.delta;
+      }
     }
+  }
+
+  template <bool Even>
+  void close_link(Link l) {
+    if constexpr (Even)
+      f_[l.ghost] = f_[l.partner];
+    else
+      f_[l.partner] = f_[l.ghost];
+  }
+  template <bool Even>
+  void close_vector_link(Link l) {
+    double* const f = f_.data();
+    if constexpr (Even)
+      std::memcpy(f + l.ghost, f + l.partner, sizeof(kernels::Lanes));
+    else
+      std::memcpy(f + l.partner, f + l.ghost, sizeof(kernels::Lanes));
   }
 
   // Fluid bricks and stored bricks for bricks along axis `axis`: lanes_of[key] has bit l set for
@@ -491,8 +523,9 @@ class LbmSolver final : public FluidSolver {
       }
     if (brick_key_.empty()) throw Error("fluid geometry: every cell is solid", "check the mask (0 = fluid, 1 = solid)");
     const std::size_t slots = kernels::lanes * brick_key_.size();
-    if (slots + 16 > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
-      throw Error("fluid geometry: " + std::to_string(slots) + " stored cells exceed the 31-bit slot numbers",
+    if ((slots + 16) * L::q > std::numeric_limits<std::uint32_t>::max())
+      throw Error("fluid geometry: " + std::to_string(slots) + " stored cells of " + std::to_string(L::q) +
+                      " populations exceed the 32-bit population indices",
                   "coarsen the grid or split the domain into blocks");
     // Padded so that the Q arrays do not start a multiple of 4 KiB apart: equal low address bits
     // in 27 concurrent streams alias in the caches and the load-store unit.
@@ -524,50 +557,91 @@ class LbmSolver final : public FluidSolver {
   }
 
   // The links of fluid cells to anything but a fluid cell, and the outlet cells.
+  // The link (cell, i) to anything but a fluid cell: the ghost slot the sweep writes for it,
+  // x + c_i wrapped across the row axes only, and its partner and delta (see the top of the file).
+  struct LinkPlan {
+    enum Kind { streams, periodic, wall } kind = streams;
+    std::uint32_t ghost = 0, partner = 0;
+    double delta = 0;
+    bool into_ghost_brick = false;  // no cell at x + c_i is swept
+  };
+  LinkPlan plan_link(std::int32_t cell, int i) const {
+    const std::array<int, 3> p = coordinates(cell);
+    std::array<int, 3> t, image;
+    BoundaryKind crossed = BoundaryKind::Periodic;
+    for (int a = 0; a < 3; ++a) {
+      t[a] = image[a] = p[a] + L::c[i][a];
+      if (t[a] >= 0 && t[a] < size(a)) continue;
+      const FaceBoundary& face = geo_.faces[2 * a + (t[a] < 0 ? 0 : 1)];
+      if (face.kind == BoundaryKind::Periodic) {
+        image[a] = (t[a] + size(a)) % size(a);
+        continue;
+      }
+      // A link through an edge or corner of the box takes the strictest face: walls, then
+      // the inlet (so the inlet carries sum peak * profile less its corner links), then the
+      // outlet (whose populations apply_outlet() overwrites after the copies).
+      if (crossed == BoundaryKind::Periodic || rank(face.kind) < rank(crossed)) crossed = face.kind;
+    }
+    // Fluid to fluid streams inside the sweep, also across a periodic face of the row axes (the
+    // brick table wraps those rows).
+    const bool fluid_image = crossed == BoundaryKind::Periodic && !geo_.is_solid(image[0], image[1], image[2]);
+    if (fluid_image && t[axis_] == image[axis_]) return {};
+    LinkPlan l;
+    const std::size_t target = slot_at(t);
+    l.ghost = static_cast<std::uint32_t>(i * stride_ + target);
+    l.into_ghost_brick = fluid_brick_[target / kernels::lanes] < 0;
+    if (fluid_image) {
+      l.kind = LinkPlan::periodic;
+      l.partner = static_cast<std::uint32_t>(i * stride_ + slot_at(image));
+      return l;
+    }
+    std::array<double, 3> uw{0, 0, 0};
+    if (crossed == BoundaryKind::MovingWall) {
+      const int a = which_face_axis(p, i, BoundaryKind::MovingWall);
+      uw = geo_.faces[2 * a + (p[a] + L::c[i][a] < 0 ? 0 : 1)].wall_velocity;
+    } else if (crossed == BoundaryKind::VelocityInlet) {
+      // Velocity bounce-back with the profile value of the cell the link leaves.
+      uw[0] = geo_.face(Face::XMin).peak_velocity * geo_.inlet_profile[p[1] + geo_.ny * p[2]];
+    }
+    // Moving-wall bounce-back (Ladd 1994) with the mean density rho0:
+    // f_opp(i)(x, t+1) = f*_i(x, t) - 2 w_i rho0 (c_i . u_w) / cs2.
+    const double cu = L::c[i][0] * uw[0] + L::c[i][1] * uw[1] + L::c[i][2] * uw[2];
+    l.kind = LinkPlan::wall;
+    l.partner = static_cast<std::uint32_t>(L::opposite[i] * stride_ + cell);
+    l.delta = -2.0 * L::w[i] * params_.rho0 * cu / cs2;
+    return l;
+  }
+
+  // The links of each fluid brick, and the outlet cells. A direction in which every lane of a
+  // brick bounces back without a delta (walls along the brick axis: the sides of an extruded
+  // mask, of pillars) is one vector of lanes copies; the others are copied one by one.
   void build_links() {
-    for (std::int32_t cell : fluid_slots_) {
-      const std::array<int, 3> p = coordinates(cell);
+    brick_links_begin_.assign(rows_.size() + 1, 0);
+    for (std::size_t b = 0; b < rows_.size(); ++b) {
+      const auto own = static_cast<std::int32_t>(rows_[b].row[kernels::row_of(0, 0)]);
       for (int i = 1; i < L::q; ++i) {
-        int t[3], image[3];
-        BoundaryKind crossed = BoundaryKind::Periodic;
-        for (int a = 0; a < 3; ++a) {
-          t[a] = image[a] = p[a] + L::c[i][a];
-          if (t[a] >= 0 && t[a] < size(a)) continue;
-          const FaceBoundary& face = geo_.faces[2 * a + (t[a] < 0 ? 0 : 1)];
-          if (face.kind == BoundaryKind::Periodic) {
-            image[a] = (t[a] + size(a)) % size(a);
-            continue;
-          }
-          // A link through an edge or corner of the box takes the strictest face: walls, then
-          // the inlet (so the inlet carries sum peak * profile less its corner links), then the
-          // outlet (whose populations apply_outlet() overwrites after the copies).
-          if (crossed == BoundaryKind::Periodic || rank(face.kind) < rank(crossed)) crossed = face.kind;
+        LinkPlan lane[kernels::lanes];
+        bool vector = fluid_lanes_[b] == 0xff, local = true;
+        for (int l = 0; l < kernels::lanes; ++l) {
+          if (fluid_lanes_[b] >> l & 1) lane[l] = plan_link(own + l, i);
+          vector = vector && lane[l].kind == LinkPlan::wall && lane[l].delta == 0;
+          local = local && lane[l].into_ghost_brick;
         }
-        // Fluid to fluid streams inside the sweep, also across a periodic face of the row axes
-        // (the brick table wraps those rows); the ghost is the slot the sweep writes for the link:
-        // x + c_i, wrapped across the row axes only.
-        const bool fluid_image = crossed == BoundaryKind::Periodic && !geo_.is_solid(image[0], image[1], image[2]);
-        if (fluid_image && t[axis_] == image[axis_]) continue;
-        const std::size_t ghost = static_cast<std::size_t>(i) * stride_ + slot_at({t[0], t[1], t[2]});
-        if (fluid_image) {
-          links_.push_back({ghost, static_cast<std::size_t>(i) * stride_ + slot_at({image[0], image[1], image[2]}), 0.0});
+        if (vector) {  // ghost and partner of lane l: lane 0's + l
+          (local ? brick_vector_links_ : vector_links_).push_back({lane[0].ghost, lane[0].partner});
+          if (local) ++brick_links_begin_[b + 1];
           continue;
         }
-        std::array<double, 3> uw{0, 0, 0};
-        if (crossed == BoundaryKind::MovingWall) {
-          const int a = which_face_axis(p, i, BoundaryKind::MovingWall);
-          uw = geo_.faces[2 * a + (p[a] + L::c[i][a] < 0 ? 0 : 1)].wall_velocity;
-        } else if (crossed == BoundaryKind::VelocityInlet) {
-          // Velocity bounce-back with the profile value of the cell the link leaves.
-          uw[0] = geo_.face(Face::XMin).peak_velocity * geo_.inlet_profile[p[1] + geo_.ny * p[2]];
-        }
-        // Moving-wall bounce-back (Ladd 1994) with the mean density rho0:
-        // f_opp(i)(x, t+1) = f*_i(x, t) - 2 w_i rho0 (c_i . u_w) / cs2.
-        const double cu = L::c[i][0] * uw[0] + L::c[i][1] * uw[1] + L::c[i][2] * uw[2];
-        links_.push_back({ghost, static_cast<std::size_t>(L::opposite[i]) * stride_ + cell,
-                          -2.0 * L::w[i] * params_.rho0 * cu / cs2});
+        for (const LinkPlan& l : lane)
+          if (l.kind == LinkPlan::wall && l.delta != 0)
+            moving_links_.push_back({l.ghost, l.partner, l.delta});
+          else if (l.kind != LinkPlan::streams)
+            links_.push_back({l.ghost, l.partner});
       }
     }
+    for (std::size_t b = 0; b < rows_.size(); ++b) brick_links_begin_[b + 1] += brick_links_begin_[b];
+    // In the order of the ghost slots: each direction's array is walked forward.
+    std::sort(links_.begin(), links_.end(), [](const Link& a, const Link& b) { return a.ghost < b.ghost; });
     if (geo_.face(Face::XMax).kind != BoundaryKind::Outlet) return;
     for (int z = 0; z < geo_.nz; ++z)
       for (int y = 0; y < geo_.ny; ++y) {
@@ -612,7 +686,11 @@ class LbmSolver final : public FluidSolver {
   std::vector<std::int32_t> fluid_slots_;      // the fluid cells' slots, in storage order
   std::size_t stride_ = 0;                     // distance between the arrays of two directions
   std::vector<double, HugePageAllocator<double>> f_;
-  std::vector<Link> links_;
+  std::vector<Link> links_;                    // closed after the sweep
+  std::vector<MovingLink> moving_links_;       // closed after the sweep
+  std::vector<Link> vector_links_;             // lanes links at once, closed after the sweep
+  std::vector<Link> brick_vector_links_;       // lanes links at once into ghost bricks, closed after their brick
+  std::vector<std::uint32_t> brick_links_begin_;  // brick b: brick_vector_links_[begin[b] .. begin[b + 1])
   std::vector<OutletCell> outlet_cells_;
   ForceField force_;
   std::int64_t steps_ = 0;

@@ -79,20 +79,23 @@ inline void collide_block(Lanes (&f)[L::q], const Relaxation& r, const Lanes* g)
     if constexpr (Forced) f[0] += sp * (L::w[0] * (-3.0 * ug));
   }
   // Each pair (i, opposite(i)) once: c_opp = -c_i, so c.u and c.g change sign and the
-  // equilibrium and source split into the even part (e) and the odd part (o) of the pair.
+  // equilibrium and source split into the even part and the odd part of the pair:
+  //   even = -wp/2 (f_i + f_o) + wp w rho (base + 9/2 (c.u)^2) + sp w (9 (c.u)(c.g) - 3 u.g),
+  //   odd  = -wm/2 (f_i - f_o) + wm w rho 3 c.u                 + sm w 3 c.g        (eq. 4),
+  // with the rates and weights gathered into one factor per term.
+  const Lanes wp_rho = wp * rho, wm_rho3 = (3.0 * wm) * rho, sp_ug3 = (3.0 * sp) * ug;
   for_each_velocity<L::q>([&](auto i) {
     constexpr int o = L::opposite[i];
     if constexpr (i > 0 && i < o) {
       constexpr double w = L::w[i];
       const Lanes cu = dot_c<L, i>(u);
-      const Lanes wrho = w * rho;
-      const Lanes eq_e = wrho * (base + 4.5 * cu * cu), eq_o = wrho * (3.0 * cu);
-      const Lanes f_e = 0.5 * (f[i] + f[o]), f_o = 0.5 * (f[i] - f[o]);
-      Lanes even = -wp * (f_e - eq_e), odd = -wm * (f_o - eq_o);
-      if constexpr (Forced) {  // eq. 4: w [3 (c - u) . g + 9 (c.u)(c.g)], even and odd parts
+      const Lanes sum = f[i] + f[o], difference = f[i] - f[o];
+      Lanes even = (-0.5 * wp) * sum + (w * wp_rho) * (base + 4.5 * (cu * cu));
+      Lanes odd = (-0.5 * wm) * difference + (w * wm_rho3) * cu;
+      if constexpr (Forced) {
         const Lanes cg = dot_c<L, i>(g);
-        even += sp * (w * (9.0 * cu * cg - 3.0 * ug));
-        odd += sm * (w * (3.0 * cg));
+        even += (9.0 * w * sp) * (cu * cg) - w * sp_ug3;
+        odd += (3.0 * w * sm) * cg;
       }
       f[i] += even + odd;
       f[o] += even - odd;
