@@ -2,11 +2,11 @@
 //
 // 1. Memory bandwidth from a STREAM-like triad a = b + s c, counted as the 32 bytes per element
 //    it really moves (read b, c; write-allocate and write a).
-// 2. MLUPS (million fluid-cell updates per second) for D3Q19/D3Q27 x BGK/TRT on a dense box
-//    and on a plexus-like box with ~35 % solid pillars, on 1 and 2 threads; the roofline is
-//    bandwidth / (2 Q 8 bytes): 432 B per update for D3Q27, 304 B for D3Q19 (AA pattern,
-//    populations only; odd steps also read the run table, Q/2 B per update, 2 Q B more in
-//    split blocks, see docs/fluid.md).
+// 2. MLUPS (million fluid-cell updates per second) for D3Q19/D3Q27 x BGK/TRT, without force and
+//    with a body force on every cell, on a dense box and on a plexus-like box with ~35 % solid
+//    pillars, on 1 and 2 threads; the roofline is bandwidth / (2 Q 8 bytes): 432 B per update
+//    for D3Q27, 304 B for D3Q19 (AA pattern, populations only; the brick table adds 36 B per 8
+//    cells, see docs/fluid.md). For the pillar box, the step time against the dense box's.
 // 3. Accuracy: force-driven plane Poiseuille and square duct, L2 error against the analytic
 //    solutions (validation-data.md §5) and the seconds to reach steady state.
 // Best and median of several repetitions, the triad measured next to each case. Not a test:
@@ -92,12 +92,12 @@ Geometry pillar_box(int n) {
   return g;
 }
 
-Rate mlups(const Geometry& geo, LatticeKind lattice, Collision collision, int repetitions) {
+Rate mlups(const Geometry& geo, LatticeKind lattice, Collision collision, bool forced, int repetitions) {
   FluidParams p;
   p.lattice = lattice;
   p.collision = collision;
   p.tau = 0.8;
-  p.body_force = {1e-6, 0, 0};
+  if (forced) p.body_force = {1e-6, 0, 0};
   auto s = make_solver(geo, p);
   const int steps = 10;  // even: as many AA even as odd steps
   for (int t = 0; t < 2; ++t) s->step();
@@ -114,38 +114,49 @@ const char* name(LatticeKind l) { return l == LatticeKind::D3Q19 ? "D3Q19" : "D3
 const char* name(Collision c) { return c == Collision::BGK ? "BGK" : "TRT"; }
 int q(LatticeKind l) { return l == LatticeKind::D3Q19 ? 19 : 27; }
 
-// The box edge whose D3Q27 state (Q (8 + 4) bytes per cell: populations and link table) is twice
-// the last-level cache, rounded up to a multiple of 8: the lattice streams from memory, as the
-// triad does. n = 64 (56 MiB) instead measures the kernels in cache.
+// The box edge whose D3Q27 populations (Q 8 bytes per cell) are twice the last-level cache,
+// rounded up to a multiple of 8: the lattice streams from memory, as the triad does. n = 64
+// (56 MiB) instead measures the kernels in cache.
 int out_of_cache_edge() {
-  const double cells = 2.0 * double(llc_bytes()) / (27 * 12);
+  const double cells = 2.0 * double(llc_bytes()) / (27 * 8);
   return 8 * static_cast<int>(std::ceil(std::cbrt(cells) / 8));
 }
 
 void throughput(int n) {
   const int repetitions = 7;
   const Geometry dense = dense_box(n), pillars = pillar_box(n);
-  std::printf("\n== Throughput: %d^3 box (D3Q27 state %.0f MiB, last-level cache %.0f MiB), tau 0.8, body force "
-              "(every cell forced), %d x 10 steps ==\n",
-              n, double(n) * n * n * 27 * 12 / (1 << 20), double(llc_bytes()) / (1 << 20), repetitions);
+  std::printf("\n== Throughput: %d^3 box (D3Q27 state %.0f MiB, last-level cache %.0f MiB), tau 0.8, %d x 10 steps ==\n",
+              n, double(n) * n * n * 27 * 8 / (1 << 20), double(llc_bytes()) / (1 << 20), repetitions);
+  std::printf("force: none, or a body force on every cell (Guo forcing everywhere)\n");
   std::printf("ms/step: wall time of one step of the whole box (the pillar box updates only its fluid cells)\n");
-  std::printf("pillar box: %.1f %% solid\n", 100 * (1 - pillars.fluid_fraction()));
+  std::printf("pillar box: %.1f %% solid; vs dense: its ms/step over the dense box's (proportional: %.2f)\n",
+              100 * (1 - pillars.fluid_fraction()), pillars.fluid_fraction());
   std::printf("roofline = triad median / (2 Q 8 B); fraction = MLUPS median / roofline\n");
-  std::printf("%-7s %-5s %-4s %-8s %11s %11s %10s %10s %10s %9s %8s\n", "threads", "lat", "coll", "geometry",
-              "triad best", "triad med", "MLUPS best", "MLUPS med", "roof MLUPS", "fraction", "ms/step");
+  std::printf("%-7s %-5s %-4s %-5s %-8s %11s %11s %10s %10s %10s %9s %8s %8s\n", "threads", "lat", "coll", "force",
+              "geometry", "triad best", "triad med", "MLUPS best", "MLUPS med", "roof MLUPS", "fraction", "ms/step",
+              "vs dense");
   for (int threads : {1, 2}) {
     omp_set_num_threads(threads);
     for (LatticeKind lattice : {LatticeKind::D3Q27, LatticeKind::D3Q19})
       for (Collision collision : {Collision::BGK, Collision::TRT})
-        for (const Geometry* geo : {&dense, &pillars}) {
-          // The bandwidth next to each measurement: the machine's load changes within a run.
-          const Rate bandwidth = triad_bandwidth(repetitions);
-          const Rate rate = mlups(*geo, lattice, collision, repetitions);
-          const double roof = bandwidth.median / (2.0 * q(lattice) * 8) / 1e6;
-          const double ms = 1e3 * double(geo->fluid_count()) / (rate.median * 1e6);
-          std::printf("%-7d %-5s %-4s %-8s %11.2f %11.2f %10.2f %10.2f %10.2f %9.2f %8.2f\n", threads, name(lattice),
-                      name(collision), geo == &dense ? "dense" : "pillars", bandwidth.best / 1e9,
-                      bandwidth.median / 1e9, rate.best, rate.median, roof, rate.median / roof, ms);
+        for (bool forced : {false, true}) {
+          double dense_ms = 0;
+          for (const Geometry* geo : {&dense, &pillars}) {
+            // The bandwidth next to each measurement: the machine's load changes within a run.
+            const Rate bandwidth = triad_bandwidth(repetitions);
+            const Rate rate = mlups(*geo, lattice, collision, forced, repetitions);
+            const double roof = bandwidth.median / (2.0 * q(lattice) * 8) / 1e6;
+            const double ms = 1e3 * double(geo->fluid_count()) / (rate.median * 1e6);
+            if (geo == &dense) dense_ms = ms;
+            std::printf("%-7d %-5s %-4s %-5s %-8s %11.2f %11.2f %10.2f %10.2f %10.2f %9.2f %8.2f", threads,
+                        name(lattice), name(collision), forced ? "body" : "none", geo == &dense ? "dense" : "pillars",
+                        bandwidth.best / 1e9, bandwidth.median / 1e9, rate.best, rate.median, roof,
+                        rate.median / roof, ms);
+            if (geo == &dense)
+              std::printf("\n");
+            else
+              std::printf(" %8.2f\n", ms / dense_ms);
+          }
         }
   }
 }

@@ -91,6 +91,13 @@ class FluidParticipant {
   // (docs/protocol.md 4.2.1); after STEP, STEP_DONE does.
   void step(const protocol::Message& msg) {
     solver_->step();
+    // Checked before the velocities go out, so that a blow-up stops the step it happened in.
+    if (solver_->steps_done() % 50 == 0)
+      if (auto bad = solver_->check_stability()) {
+        write_fields(series(fs::path(link_.run_directory()) / "instability", false),
+                     msg.header.step + 1, msg.header.time + msg.header.dt);
+        fail(bad->message(), bad->fix);
+      }
     const double to_si = scene_.units.dx() / scene_.units.dt();
     for (auto& [origin, p] : points_) {
       fluid::interpolate_velocities(scene_.kernel, p.positions, *solver_, p.velocities);
@@ -98,12 +105,6 @@ class FluidParticipant {
       link_.send(protocol::make_velocities(msg.header.step, msg.header.time, msg.header.dt, p.velocities, origin));
     }
     solver_->force_field().clear();
-    if (solver_->steps_done() % 50 == 0)
-      if (auto bad = solver_->check_stability()) {
-        write_fields(series(fs::path(link_.run_directory()) / "instability", false),
-                     msg.header.step + 1, msg.header.time + msg.header.dt);
-        fail(bad->message(), bad->fix);
-      }
     if (msg.type() == MessageType::step)
       link_.send(protocol::make_step_done(msg.header.step + 1, msg.header.time + msg.header.dt));
   }
