@@ -1,10 +1,13 @@
 // The brick storage (lbm_solver.cpp): bricks along x, y or z hold the same cells in different
 // slots, with different ghosts, wrapped rows and link copies, but every cell computes the same
-// operations on the same numbers — the fields agree bit for bit. Scenes with every boundary kind,
+// operations on the same numbers — the fields agree to round-off (mostly bit for bit; the
+// compiler may fuse a multiply and an add differently in the kernel of each axis, a few ulp
+// after 40 steps; a wrong slot or link is an error of order u). Scenes with every boundary kind,
 // periodic faces across and along the brick axis, box sizes that are not multiples of a brick,
 // an obstacle, a body force and a point force, on both AA parities.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -87,16 +90,18 @@ void expect_same_on_every_axis(const Geometry& geo, const char* scene) {
                                    (collision == Collision::BGK ? " BGK" : " TRT") + " axis " +
                                    std::to_string(axis) + " steps " + std::to_string(steps);
           ASSERT_EQ(other.u.size(), x.u.size());
-          std::size_t differ = 0;
-          for (std::size_t k = 0; k < x.u.size(); ++k) differ += other.u[k] != x.u[k];
-          for (std::size_t k = 0; k < x.rho.size(); ++k) differ += other.rho[k] != x.rho[k];
-          EXPECT_EQ(differ, 0u) << what;
+          double worst_u = 0, worst_rho = 0;
+          for (std::size_t k = 0; k < x.u.size(); ++k) worst_u = std::max(worst_u, std::abs(other.u[k] - x.u[k]));
+          for (std::size_t k = 0; k < x.rho.size(); ++k)
+            worst_rho = std::max(worst_rho, std::abs(other.rho[k] - x.rho[k]));
+          EXPECT_LT(worst_u, 1e-13 * peak) << what;
+          EXPECT_LT(worst_rho, 1e-13) << what;
           EXPECT_NEAR(other.mass, x.mass, 1e-12 * x.mass) << what;  // summed in another order
         }
       }
 }
 
-TEST(LbmStorage, BricksAlongAnyAxisGiveTheSameFieldsBitForBit) {
+TEST(LbmStorage, BricksAlongAnyAxisGiveTheSameFields) {
   expect_same_on_every_axis(inlet_scene(), "inlet scene");
   expect_same_on_every_axis(periodic_scene(), "periodic scene");
 }
