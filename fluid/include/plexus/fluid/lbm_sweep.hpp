@@ -50,9 +50,14 @@ inline Lanes dot_c(const Lanes* v) {
   return s;
 }
 
-// Collision of `lanes` cells in place; eqs. and references as in lbm_kernels.hpp.
-template <class L, Collision C, bool Forced>
-inline void collide_block(Lanes (&f)[L::q], const Relaxation& r, const Lanes* g) {
+enum class Forcing { None, Uniform, Field };  // no force, the body force alone, body + field
+
+// Collision of `lanes` cells in place under the force density g (the same in every lane for
+// Forcing::Uniform, where c_i . g is one number per direction: g_uniform); eqs. and references
+// as in lbm_kernels.hpp.
+template <class L, Collision C, Forcing F>
+inline void collide_block(Lanes (&f)[L::q], const Relaxation& r, const Lanes* g, const double* g_uniform) {
+  constexpr bool Forced = F != Forcing::None;
   // Eqs. 5-6 a pair (i, opposite(i)) at a time: rho takes f_i + f_o, j takes c_i (f_i - f_o)
   // (measured: the forced kernels 20 % faster than summing the Q populations one by one).
   Lanes rho = f[0], j[3] = {Lanes{} + 0.0, Lanes{} + 0.0, Lanes{} + 0.0};
@@ -98,10 +103,15 @@ inline void collide_block(Lanes (&f)[L::q], const Relaxation& r, const Lanes* g)
       const Lanes sum = f[i] + f[o], difference = f[i] - f[o];
       Lanes even = (-0.5 * wp) * sum + (w * wp_rho) * (base + 4.5 * (cu * cu));
       Lanes odd = (-0.5 * wm) * difference + (w * wm_rho3) * cu;
-      if constexpr (Forced) {
+      if constexpr (F == Forcing::Field) {
         const Lanes cg = dot_c<L, i>(g);
         even += (9.0 * w * sp) * (cu * cg) - w * sp_ug3;
         odd += (3.0 * w * sm) * cg;
+      }
+      if constexpr (F == Forcing::Uniform) {
+        const double cg = L::c[i][0] * g_uniform[0] + L::c[i][1] * g_uniform[1] + L::c[i][2] * g_uniform[2];
+        even += (9.0 * w * sp * cg) * cu - w * sp_ug3;
+        odd += 3.0 * w * sm * cg;
       }
       f[i] += even + odd;
       f[o] += even - odd;
@@ -121,7 +131,6 @@ struct Sweep {
   std::size_t stride;
 };
 
-enum class Forcing { None, Uniform, Field };  // no force, the body force alone, body + field
 
 struct BlockForce {
   const double* field;  // 3 per slot (ForceField::g), zero where untouched
@@ -165,7 +174,7 @@ template <class L, Collision C, Forcing F, bool Even, int A>
   if constexpr (F == Forcing::Field)
     for (int a = 0; a < 3; ++a)
       for (int l = 0; l < lanes; ++l) g[a][l] = force.body[a] + force.field[3 * (own + l) + a];
-  collide_block<L, C, F != Forcing::None>(p, r, g);
+  collide_block<L, C, F>(p, r, g, force.body);
   if (fluid_lanes != 0xff) [[unlikely]] {
     using Mask = long __attribute__((vector_size(lanes * sizeof(long))));
     const Mask lane_bit = {1, 2, 4, 8, 16, 32, 64, 128};
