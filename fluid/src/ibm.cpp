@@ -1,6 +1,7 @@
 // Immersed boundary spreading and interpolation (seed eqs. 13-16).
 #include "plexus/fluid/ibm.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <numbers>
@@ -110,7 +111,8 @@ PointStencil make_stencil(DeltaKernel kernel, int width, double s, const Grid& g
   return p;
 }
 
-// Calls visit(cell, weight) for every fluid cell of the stencil with its normalised weight D.
+// Calls visit(cell, weight, {x, y, z}) for every fluid cell of the stencil with its normalised
+// weight D and its lattice coordinates.
 template <class Visit>
 void for_each_cell(const PointStencil& p, int width, const Grid& grid, Visit&& visit) {
   for (int c = 0; c < width; ++c) {
@@ -125,7 +127,7 @@ void for_each_cell(const PointStencil& p, int width, const Grid& grid, Visit&& v
         const int x = p.node[0][a];
         if (x < 0) continue;
         const std::int32_t cell = grid.fluid_index[row + x];
-        if (cell >= 0) visit(cell, p.weight[0][a] * wyz);
+        if (cell >= 0) visit(cell, p.weight[0][a] * wyz, std::array<int, 3>{x, y, z});
       }
     }
   }
@@ -153,10 +155,17 @@ std::size_t spread_forces(DeltaKernel kernel, std::span<const double> positions,
       continue;
     }
     for_each_cell(stencils[l], width, grid,
-                  [&](std::int32_t cell, double D) { field.add(cell, D * F[0], D * F[1], D * F[2]); });
+                  [&](std::int32_t cell, double D, const std::array<int, 3>&) { field.add(cell, D * F[0], D * F[1], D * F[2]); });
   }
   return stranded;
 }
+
+// The stencils of neighbouring points share most of their cells (a cell's membrane nodes lie a
+// fraction of a lattice spacing apart, every stencil has width^3 cells), so the velocity of each
+// cell is computed once, into a box around all stencils, unless the box would hold more than
+// box_limit times the stencil cells (points far apart, or across a periodic face): then once
+// per stencil cell. Both give the same numbers.
+constexpr std::size_t box_limit = 8;
 
 std::size_t interpolate_velocities(DeltaKernel kernel, std::span<const double> positions, const FluidSolver& fluid,
                                    std::span<double> velocities) {
@@ -165,13 +174,54 @@ std::size_t interpolate_velocities(DeltaKernel kernel, std::span<const double> p
   const int width = stencil_width(kernel);
   const double s = half_width(kernel);
   const std::ptrdiff_t points = static_cast<std::ptrdiff_t>(positions.size() / 3);
+  std::vector<PointStencil> stencils(static_cast<std::size_t>(points));
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t l = 0; l < points; ++l) stencils[l] = make_stencil(kernel, width, s, grid, &positions[3 * l]);
+
+  std::array<int, 3> lo{grid.n}, hi{-1, -1, -1};
+  for (const PointStencil& p : stencils)
+    for (int a = 0; a < 3; ++a)
+      for (int m = 0; m < width; ++m)
+        if (p.node[a][m] >= 0) {
+          lo[a] = std::min(lo[a], p.node[a][m]);
+          hi[a] = std::max(hi[a], p.node[a][m]);
+        }
+  std::size_t box = 1;
+  for (int a = 0; a < 3; ++a) box *= static_cast<std::size_t>(std::max(0, hi[a] - lo[a] + 1));
+  const bool boxed = box <= box_limit * static_cast<std::size_t>(points) * width * width * width;
+  const auto in_box = [&](const std::array<int, 3>& x) {
+    return static_cast<std::size_t>(x[0] - lo[0]) +
+           static_cast<std::size_t>(hi[0] - lo[0] + 1) *
+               (static_cast<std::size_t>(x[1] - lo[1]) + static_cast<std::size_t>(hi[1] - lo[1] + 1) * (x[2] - lo[2]));
+  };
+  std::vector<std::int32_t> box_cell;  // the fluid cell at each box position a stencil uses, else -1
+  std::vector<double> box_u;
+  if (boxed) {
+    box_cell.assign(box, -1);
+    for (const PointStencil& p : stencils)
+      for_each_cell(p, width, grid, [&](std::int32_t cell, double, const std::array<int, 3>& x) { box_cell[in_box(x)] = cell; });
+    box_u.resize(3 * box);
+#pragma omp parallel for schedule(static)
+    for (std::size_t k = 0; k < box; ++k)
+      if (box_cell[k] >= 0) {
+        const std::array<double, 3> v = fluid.velocity(box_cell[k]);
+        box_u[3 * k] = v[0];
+        box_u[3 * k + 1] = v[1];
+        box_u[3 * k + 2] = v[2];
+      }
+  }
+
   std::size_t stranded = 0;
 #pragma omp parallel for schedule(static) reduction(+ : stranded)
   for (std::ptrdiff_t l = 0; l < points; ++l) {
-    const PointStencil p = make_stencil(kernel, width, s, grid, &positions[3 * l]);
+    const PointStencil& p = stencils[l];
     std::array<double, 3> u{0.0, 0.0, 0.0};
-    for_each_cell(p, width, grid, [&](std::int32_t cell, double D) {
-      const std::array<double, 3> v = fluid.velocity(cell);
+    for_each_cell(p, width, grid, [&](std::int32_t cell, double D, const std::array<int, 3>& x) {
+      std::array<double, 3> v;
+      if (boxed)
+        v = {box_u[3 * in_box(x)], box_u[3 * in_box(x) + 1], box_u[3 * in_box(x) + 2]};
+      else
+        v = fluid.velocity(cell);
       u[0] += D * v[0];
       u[1] += D * v[1];
       u[2] += D * v[2];

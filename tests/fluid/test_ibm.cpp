@@ -174,6 +174,32 @@ TEST(Spreading, MomentumEqualsSumOfPointForces) {
   }
 }
 
+// Interpolation computes each stencil cell's velocity once in a box around the points, or per
+// stencil cell when the points are far apart (the box would be too large): the same numbers.
+// Here a cluster of points (one box) and the same cluster with one point far away (no box), in
+// a random field, against each point interpolated alone (always a box).
+TEST(Interpolation, SharedStencilCellsGiveTheSameVelocitiesAsSeparatePoints) {
+  PrescribedFluid fluid(closed_box({60, 50, 40}));
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  for (auto& u : fluid.u_) u = {unit(rng), unit(rng), unit(rng)};
+  std::vector<double> cluster;
+  for (int l = 0; l < 30; ++l)
+    for (double c : {10.0, 12.0, 9.0}) cluster.push_back(c + 1.5 * unit(rng));
+  std::vector<double> spread_out = cluster;
+  spread_out.insert(spread_out.end(), {52.3, 44.1, 33.7});
+  for (DeltaKernel k : all_kernels)
+    for (const std::vector<double>* X : {&cluster, &spread_out}) {
+      std::vector<double> together(X->size());
+      interpolate_velocities(k, *X, fluid, together);
+      for (std::size_t l = 0; l < X->size() / 3; ++l) {
+        std::vector<double> alone(3);
+        interpolate_velocities(k, std::span<const double>(X->data() + 3 * l, 3), fluid, alone);
+        for (int a = 0; a < 3; ++a) EXPECT_EQ(together[3 * l + a], alone[a]) << int(k) << " point " << l;
+      }
+    }
+}
+
 TEST(Interpolation, LinearFieldIsExactForKernelsWithExactFirstMoment) {
   // Walls on every face, points at least 2 cells from them: full stencils, no wrap.
   PrescribedFluid fluid(closed_box({12, 11, 10}));

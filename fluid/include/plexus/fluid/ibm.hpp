@@ -40,6 +40,7 @@ std::size_t spread_forces(DeltaKernel kernel, std::span<const double> positions,
                           FluidSolver& fluid);
 
 // u_l = sum_x u(x) D(x - X_l) from fluid.velocity(cell) (eq. 16); velocities has 3N entries.
+// Each stencil cell's velocity is computed once, not once per point whose stencil holds it.
 // Parallel over points. Returns the number of points with no fluid cell in their stencil.
 std::size_t interpolate_velocities(DeltaKernel kernel, std::span<const double> positions, const FluidSolver& fluid,
                                    std::span<double> velocities);
