@@ -405,30 +405,31 @@ class LbmSolver final : public FluidSolver {
     const kernels::BlockForce force{force_.g.data(), {params_.body_force[0], params_.body_force[1], params_.body_force[2]}};
     const Forcing untouched = has_body_force_ ? Forcing::Uniform : Forcing::None;
     const std::size_t bricks = rows_.size();
-#pragma omp parallel for schedule(static) if (fluid_cells() >= parallel_threshold)
-    for (std::size_t b = 0; b < bricks; ++b) {
-      const kernels::BrickRows& rows = rows_[b];
-      std::uint64_t any_touched;  // the lanes flags of the brick at once
-      static_assert(kernels::lanes == sizeof any_touched);
-      std::memcpy(&any_touched, touched + rows.row[kernels::row_of(0, 0)], sizeof any_touched);
-      switch (any_touched != 0 ? Forcing::Field : untouched) {
-        case Forcing::None:
-          kernels::collide_stream_brick<L, C, Forcing::None, Even, A>(s, rows, fluid_lanes_[b], relax_, force);
-          break;
-        case Forcing::Uniform:
-          kernels::collide_stream_brick<L, C, Forcing::Uniform, Even, A>(s, rows, fluid_lanes_[b], relax_, force);
-          break;
-        case Forcing::Field:
-          kernels::collide_stream_brick<L, C, Forcing::Field, Even, A>(s, rows, fluid_lanes_[b], relax_, force);
-          break;
-      }
-      for (std::uint32_t k = brick_links_begin_[b]; k < brick_links_begin_[b + 1]; ++k)
-        close_vector_link<Even>(brick_vector_links_[k]);
-    }
     double* const f = f_.data();
     const std::size_t links = links_.size(), moving = moving_links_.size(), vectors = vector_links_.size();
-#pragma omp parallel if (links >= parallel_threshold)
+    // One parallel region per step: the bricks, a barrier, then the links that wait for the sweep.
+#pragma omp parallel if (fluid_cells() >= parallel_threshold)
     {
+#pragma omp for schedule(static)
+      for (std::size_t b = 0; b < bricks; ++b) {
+        const kernels::BrickRows& rows = rows_[b];
+        std::uint64_t any_touched;  // the lanes flags of the brick at once
+        static_assert(kernels::lanes == sizeof any_touched);
+        std::memcpy(&any_touched, touched + rows.row[kernels::row_of(0, 0)], sizeof any_touched);
+        switch (any_touched != 0 ? Forcing::Field : untouched) {
+          case Forcing::None:
+            kernels::collide_stream_brick<L, C, Forcing::None, Even, A>(s, rows, fluid_lanes_[b], relax_, force);
+            break;
+          case Forcing::Uniform:
+            kernels::collide_stream_brick<L, C, Forcing::Uniform, Even, A>(s, rows, fluid_lanes_[b], relax_, force);
+            break;
+          case Forcing::Field:
+            kernels::collide_stream_brick<L, C, Forcing::Field, Even, A>(s, rows, fluid_lanes_[b], relax_, force);
+            break;
+        }
+        for (std::uint32_t k = brick_links_begin_[b]; k < brick_links_begin_[b + 1]; ++k)
+          close_vector_link<Even>(brick_vector_links_[k]);
+      }
 #pragma omp for schedule(static) nowait
       for (std::size_t k = 0; k < links; ++k) close_link<Even>(links_[k]);
 #pragma omp for schedule(static) nowait
