@@ -462,7 +462,8 @@ class LbmSolver final : public FluidSolver {
   }
 
   // Fluid bricks and stored bricks for bricks along axis `axis`: lanes_of[key] has bit l set for
-  // each fluid lane, stored[key] for every brick the sweep touches.
+  // each fluid lane, stored[key] for every brick the sweep touches. Sets axis_ and brick_dims_
+  // to the plan's (brick_key and wrap_row read them); build_bricks() keeps the chosen plan's.
   struct BrickPlan {
     int axis;
     std::array<std::size_t, 3> dims;
