@@ -199,7 +199,7 @@ int main() {
               "fluid ms", "overhead");
   for (int n : fluid_sizes)
     for (int cells : cell_counts) {
-      const Compute c = compute_seconds_per_step(n, cells, n > 50 ? 3 : 10);
+      const Compute c = compute_seconds_per_step(n, cells, 15);
       for (const auto& t : transports) {
         const double k = coupling[{t.name, cells}];
         std::printf("%10d %6d %6s %12.3f %12.3f %12.3f %9.2f %%\n", n * n * n, cells, t.name, 1e3 * k,
