@@ -9,13 +9,14 @@
 namespace plexus::fluid {
 
 struct ForceField {
-  std::vector<double> g;                 // 3 per fluid cell: gx, gy, gz
-  std::vector<std::int32_t> touched;     // fluid cells holding a non-zero g
-  std::vector<std::uint8_t> is_touched;  // 1 per fluid cell
+  std::vector<double> g;                 // 3 per cell id (FluidSolver::fluid_index): gx, gy, gz
+  std::vector<std::int32_t> touched;     // cells holding a non-zero g
+  std::vector<std::uint8_t> is_touched;  // 1 per cell id
 
-  void resize(std::size_t fluid_cells) {
-    g.assign(3 * fluid_cells, 0.0);
-    is_touched.assign(fluid_cells, 0);
+  // cells: the number of cell ids, the solver's storage slots (more than its fluid cells).
+  void resize(std::size_t cells) {
+    g.assign(3 * cells, 0.0);
+    is_touched.assign(cells, 0);
     touched.clear();
   }
   void add(std::int32_t cell, double gx, double gy, double gz) {
