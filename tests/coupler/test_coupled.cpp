@@ -42,6 +42,7 @@ TEST(CapsuleShear, DeformsAsSmallDeformationTheoryAndStaysInTheFluid) {
   const fs::path out = dir / "run";
   ASSERT_EQ(run({program("plexus").string(), "run", scene.string(), "--out", out.string()}, dir / "plexus.log"), 0)
       << read_text(dir / "plexus.log");
+  EXPECT_FALSE(fs::exists(out / "coupler.sock")) << "the coupler's ipc socket file outlived the run";
 
   const auto rows = read_csv_rows(out / "cell_0.csv");
   ASSERT_EQ(rows.size(), std::size_t(steps / every + 1));

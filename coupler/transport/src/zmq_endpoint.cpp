@@ -3,6 +3,8 @@
 #include <malloc.h>
 
 #include <cstring>
+#include <filesystem>
+#include <system_error>
 #include <thread>
 #include <vector>
 
@@ -179,10 +181,19 @@ ZmqRouter::ZmqRouter(zmq::context_t& context, const std::string& endpoint, Route
     throw plexus::Error("cannot bind the coupler to " + endpoint + ": " + e.what(),
                         "choose a free port (or ':*' for any) in coupling.endpoint");
   }
+  if (endpoint.starts_with("ipc://")) ipc_path_ = endpoint.substr(6);
   monitor_ = monitor(context, socket_, ZMQ_EVENT_DISCONNECTED);
 }
 
-ZmqRouter::~ZmqRouter() { stop_monitor(socket_); }
+// libzmq removes an ipc socket file from its I/O thread, which a coupler that exits right after
+// its run never lets happen: the file is removed here, so that a finished run leaves none behind.
+ZmqRouter::~ZmqRouter() {
+  stop_monitor(socket_);
+  if (!ipc_path_.empty()) {
+    std::error_code ignored;
+    std::filesystem::remove(ipc_path_, ignored);
+  }
+}
 
 std::string ZmqRouter::endpoint() const { return socket_.get(zmq::sockopt::last_endpoint); }
 
