@@ -124,6 +124,9 @@ void validate(const Geometry& geo, const FluidParams& p) {
     throw Error("fluid: TRT magic parameter " + num(p.magic) + " must be positive",
                 "use 3/16 (walls exactly halfway for Poiseuille flow)");
   if (!(p.rho0 > 0)) throw Error("fluid: rho0 = " + num(p.rho0) + " must be positive", "use rho0 = 1");
+  if (p.brick_axis < -1 || p.brick_axis > 2)
+    throw Error("fluid: brick axis " + std::to_string(p.brick_axis) + " is not x, y or z",
+                "use 0, 1 or 2, or -1 to let the solver choose");
   const char* names[] = {"XMin", "XMax", "YMin", "YMax", "ZMin", "ZMax"};
   for (int a = 0; a < 3; ++a) {
     const bool lo = geo.faces[2 * a].kind == BoundaryKind::Periodic;

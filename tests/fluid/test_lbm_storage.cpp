@@ -9,8 +9,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <vector>
 
+#include "plexus/common/error.hpp"
 #include "test_lbm_scenes.hpp"
 
 namespace plexus::fluid {
@@ -131,6 +133,17 @@ TEST(LbmStorage, ChoosesTheAxisStoringFewestCells) {
   // and the walls' ghosts are stored besides the fluid (and two ghost bricks per column).
   EXPECT_LT(double(stored[2]), 0.85 * double(stored[0]));
   EXPECT_EQ(stored[1], stored[0]);  // x and y are alike for this geometry
+}
+
+TEST(LbmStorage, RefusesABrickAxisThatIsNoAxis) {
+  FluidParams p;
+  p.brick_axis = 3;
+  try {
+    make_solver(box(8, 8, 8), p);
+    FAIL() << "brick axis 3 accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("brick axis 3"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
