@@ -218,10 +218,12 @@ std::size_t interpolate_velocities(DeltaKernel kernel, std::span<const double> p
     std::array<double, 3> u{0.0, 0.0, 0.0};
     for_each_cell(p, width, grid, [&](std::int32_t cell, double D, const std::array<int, 3>& x) {
       std::array<double, 3> v;
-      if (boxed)
-        v = {box_u[3 * in_box(x)], box_u[3 * in_box(x) + 1], box_u[3 * in_box(x) + 2]};
-      else
+      if (boxed) {
+        const double* in = &box_u[3 * in_box(x)];
+        v = {in[0], in[1], in[2]};
+      } else {
         v = fluid.velocity(cell);
+      }
       u[0] += D * v[0];
       u[1] += D * v[1];
       u[2] += D * v[2];

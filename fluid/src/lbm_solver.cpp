@@ -570,8 +570,8 @@ class LbmSolver final : public FluidSolver {
     double delta = 0;
     bool into_ghost_brick = false;  // no cell at x + c_i is swept
   };
-  LinkPlan plan_link(std::int32_t cell, int i) const {
-    const std::array<int, 3> p = coordinates(cell);
+  // p: the coordinates of cell.
+  LinkPlan plan_link(std::int32_t cell, const std::array<int, 3>& p, int i) const {
     std::array<int, 3> t, image;
     BoundaryKind crossed = BoundaryKind::Periodic;
     for (int a = 0; a < 3; ++a) {
@@ -624,11 +624,13 @@ class LbmSolver final : public FluidSolver {
     brick_links_begin_.assign(rows_.size() + 1, 0);
     for (std::size_t b = 0; b < rows_.size(); ++b) {
       const auto own = static_cast<std::int32_t>(rows_[b].row[kernels::row_of(0, 0)]);
+      std::array<int, 3> p[kernels::lanes];
+      for (int l = 0; l < kernels::lanes; ++l) p[l] = coordinates(own + l);
       for (int i = 1; i < L::q; ++i) {
         LinkPlan lane[kernels::lanes];
         bool vector = fluid_lanes_[b] == 0xff, local = true;
         for (int l = 0; l < kernels::lanes; ++l) {
-          if (fluid_lanes_[b] >> l & 1) lane[l] = plan_link(own + l, i);
+          if (fluid_lanes_[b] >> l & 1) lane[l] = plan_link(own + l, p[l], i);
           vector = vector && lane[l].kind == LinkPlan::wall && lane[l].delta == 0;
           local = local && lane[l].into_ghost_brick;
         }
