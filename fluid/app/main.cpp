@@ -24,6 +24,7 @@ using protocol::MessageType;
 namespace {
 
 constexpr double cs2 = 1.0 / 3.0;
+constexpr int stability_interval = 50;  // steps between two stability checks
 
 // Lagrangian points of one membrane participant, in lattice units, kept from the spread to
 // the interpolation so both use the same positions (power-consistent exchange, DESIGN.md).
@@ -72,6 +73,7 @@ class FluidParticipant {
     const auto nodes = protocol::read_node_data(msg);
     Points& p = points_[nodes.origin];
     const std::size_t n = nodes.positions.size();
+    link_.wait_released();  // last step's p.velocities went out borrowed: released before reuse
     p.positions.resize(n);
     p.velocities.resize(n);
     std::vector<double> forces(n);
@@ -92,7 +94,7 @@ class FluidParticipant {
   void step(const protocol::Message& msg) {
     solver_->step();
     // Checked before the velocities go out, so that a blow-up stops the step it happened in.
-    if (solver_->steps_done() % 50 == 0)
+    if (solver_->steps_done() % stability_interval == 0)
       if (auto bad = solver_->check_stability()) {
         write_fields(series(fs::path(link_.run_directory()) / "instability", false),
                      msg.header.step + 1, msg.header.time + msg.header.dt);
