@@ -1,18 +1,13 @@
 // plexus-bench-coupling: what the coupling costs per step next to what the solvers compute.
 //
-// Latency: the coupler's real step loop (coupler/src/step_loop.cpp) over the real ZeroMQ
+// Coupling: the coupler's real step loop (coupler/src/step_loop.cpp) over the real ZeroMQ
 // transport (ipc:// and tcp://127.0.0.1), against a mock fluid and a mock membrane that compute
 // nothing but send the real messages: POSITIONS_FORCES and VELOCITIES of cells x 2562 nodes.
-// Compute: one step of the real solvers on the same nodes, one after the other in one thread:
-// membrane forces (Skalak + Dupin penalties + bending, human RBC moduli) of every cell, then the
-// fluid's spread (seed eq. 15), collide and stream, and interpolation (eq. 16) on a periodic
-// plate channel of ~1e5 and ~1e6 cells.
-// Coupled: the same loop with participants that compute that, as plexus-fluid and
-// plexus-membrane do: the fluid spreads, steps and interpolates with the real solver, the
-// membrane computes the forces of every cell. Overhead = coupled step / compute - 1, what running
-// as three processes costs over one process doing the same work: the median of the ratios of
-// rounds that each time the compute and then the coupled steps, so that the drifts of this
-// machine (10-30 % over seconds) hit both alike.
+// Compute: one step of the real solvers on the same nodes: membrane forces (Skalak + Dupin
+// penalties + bending, human RBC moduli) of every cell, then the fluid's spread (seed eq. 15),
+// collide and stream, and interpolation (eq. 16) on a periodic plate channel of ~1e5 and ~1e6 cells.
+// The participants run one after the other within a step (docs/protocol.md 4.2), so the
+// overhead fraction is coupling / (membrane + fluid). Medians of repetitions.
 #include <omp.h>
 
 #include <algorithm>
@@ -101,91 +96,8 @@ void mock_membrane(const std::string& endpoint, std::size_t nodes) {
   }
 }
 
-// The fluid and the cells of one benchmark case: a periodic plate channel of n^3 cells, cells on
-// a row along x through its middle, positions in lattice units, small lattice forces.
-struct Case {
-  membrane::Mesh mesh;
-  membrane::Membrane cell;
-  int cells;
-  std::unique_ptr<fluid::FluidSolver> solver;
-  std::vector<double> positions, forces;
-};
-
-Case make_case(int n, int cells) {
-  const double radius = 3.9e-6, dx = 0.5e-6;  // a human RBC at dx = 0.5 um: 7.8 lattice units
-  membrane::Mesh mesh = membrane::icosphere(4, radius);
-  membrane::Membrane cell = membrane::make_membrane(mesh, membrane::build_topology(mesh), membrane::human_rbc_moduli());
-  const fluid::Geometry geometry = fluid::plate_channel({n, n, n}, fluid::Axis::Z, fluid::periodic_ends());
-  fluid::FluidParams params;
-  params.lattice = fluid::LatticeKind::D3Q19;
-  params.collision = fluid::Collision::TRT;
-  Case c{std::move(mesh), std::move(cell), cells, fluid::make_solver(geometry, params), {}, {}};
-  c.forces.assign(3 * static_cast<std::size_t>(cells) * nodes_per_cell, 1e-6);
-  for (int k = 0; k < cells; ++k)
-    for (Eigen::Index i = 0; i < c.mesh.vertices.cols(); ++i) {
-      const double cx = (k + 0.5) * n / cells;
-      c.positions.push_back(std::fmod(cx + c.mesh.vertices(0, i) / dx, n));
-      c.positions.push_back(n / 2.0 + c.mesh.vertices(1, i) / dx);
-      c.positions.push_back(n / 2.0 + c.mesh.vertices(2, i) / dx);
-    }
-  return c;
-}
-
-// The membrane forces of every cell of the case (the membrane's compute of one step).
-void membrane_step(const Case& c, membrane::Positions& forces) {
-  for (int k = 0; k < c.cells; ++k) {
-    forces.setZero();
-    membrane::membrane_forces(c.cell, c.mesh.vertices, forces);
-  }
-}
-
-// Fluid that computes what plexus-fluid does: spread, step, interpolate.
-void computing_fluid(const std::string& endpoint, Case& c) {
-  participant::Participant link(endpoint, "fluid", streamed());
-  link.accept({0, 1e-7, "computing fluid"});
-  std::vector<double> velocities(c.positions.size());
-  fluid::FluidSolver& solver = *c.solver;
-  for (;;) {
-    const protocol::Message m = link.next();
-    if (m.type() == MessageType::positions_forces) {
-      const auto d = protocol::read_node_data(m);
-      link.wait_released();
-      fluid::spread_forces(fluid::DeltaKernel::Cosine4, d.positions, d.forces, solver);
-      if (!d.then_step) continue;
-      solver.step();
-      fluid::interpolate_velocities(fluid::DeltaKernel::Cosine4, d.positions, solver, velocities);
-      link.send(protocol::make_velocities(m.header.step, m.header.time, m.header.dt, velocities, d.origin));
-      solver.force_field().clear();
-    } else if (m.type() == MessageType::bye) {
-      return link.finish();
-    }
-  }
-}
-
-// Membrane that computes the forces of every cell before each answer (positions and forces sent
-// stay the case's: the benchmark times steps, not a flow).
-void computing_membrane(const std::string& endpoint, const Case& c) {
-  participant::Participant link(endpoint, "membrane/0", streamed());
-  membrane::Positions forces(3, c.mesh.vertices.cols());
-  link.accept({static_cast<std::int64_t>(c.positions.size() / 3), 0, "computing membrane"});
-  for (;;) {
-    const protocol::Message m = link.next();
-    if (m.type() == MessageType::step) {
-      membrane_step(c, forces);
-      link.send(protocol::make_positions_forces(m.header.step, m.header.time, m.header.dt, c.positions, c.forces));
-    } else if (m.type() == MessageType::velocities) {
-      membrane_step(c, forces);
-      link.send(protocol::make_positions_forces(m.header.step + 1, m.header.time + m.header.dt, m.header.dt,
-                                                c.positions, c.forces));
-    } else if (m.type() == MessageType::bye) {
-      return link.finish();
-    }
-  }
-}
-
-// Wall time per step of the coupler's loop with the two participants (handshake excluded).
-double loop_seconds_per_step(const std::string& bind, int steps, const std::function<void(const std::string&)>& fluid_body,
-                             const std::function<void(const std::string&)>& membrane_body) {
+// Wall time per step of the coupler's loop with the two mocks (handshake excluded).
+double coupling_seconds_per_step(const std::string& bind, int cells, int steps) {
   zmq::context_t context;
   transport::ZmqRouter router(context, bind);
   coupler::LoopSettings settings;
@@ -194,8 +106,8 @@ double loop_seconds_per_step(const std::string& bind, int steps, const std::func
   settings.steps = steps;
   settings.progress_interval = std::chrono::hours(1);
   settings.run_directory = std::filesystem::temp_directory_path();
-  std::thread fluid(fluid_body, router.endpoint());
-  std::thread membrane(membrane_body, router.endpoint());
+  std::thread fluid(mock_fluid, router.endpoint());
+  std::thread membrane(mock_membrane, router.endpoint(), static_cast<std::size_t>(cells) * nodes_per_cell);
   coupler::StepLoop loop(router, settings);
   // The loop's log lines (joins, closing progress) are not part of the table.
   std::ostringstream silenced;
@@ -210,35 +122,46 @@ double loop_seconds_per_step(const std::string& bind, int steps, const std::func
   return s / steps;
 }
 
-double coupling_seconds_per_step(const std::string& bind, int cells, int steps) {
-  const std::size_t nodes = static_cast<std::size_t>(cells) * nodes_per_cell;
-  return loop_seconds_per_step(bind, steps, mock_fluid, [&](const std::string& e) { mock_membrane(e, nodes); });
-}
-
-double coupled_seconds_per_step(const std::string& bind, Case& c, int steps) {
-  return loop_seconds_per_step(
-      bind, steps, [&](const std::string& e) { computing_fluid(e, c); },
-      [&](const std::string& e) { computing_membrane(e, c); });
-}
-
 struct Compute {
   double membrane, fluid;
 };
 
-// Membrane forces of every cell, then spread, step and interpolate, in this thread.
-Compute compute_seconds_per_step(Case& c, int repetitions) {
-  membrane::Positions forces(3, c.mesh.vertices.cols());
-  std::vector<double> velocities(c.positions.size());
+// Membrane forces of every cell, then spread, step and interpolate on an n^3 channel.
+Compute compute_seconds_per_step(int n, int cells, int repetitions) {
+  const double radius = 3.9e-6, dx = 0.5e-6;  // a human RBC at dx = 0.5 um: 7.8 lattice units
+  const membrane::Mesh mesh = membrane::icosphere(4, radius);
+  const membrane::Membrane cell = membrane::make_membrane(mesh, membrane::build_topology(mesh), membrane::human_rbc_moduli());
+  membrane::Positions forces(3, mesh.vertices.cols());
+
+  const fluid::Geometry geometry = fluid::plate_channel({n, n, n}, fluid::Axis::Z, fluid::periodic_ends());
+  fluid::FluidParams params;
+  params.lattice = fluid::LatticeKind::D3Q19;
+  params.collision = fluid::Collision::TRT;
+  const auto solver = fluid::make_solver(geometry, params);
+  // Cells on a row along x through the channel's middle, in lattice units, small lattice forces.
+  std::vector<double> positions, lattice_forces(3 * static_cast<std::size_t>(cells) * nodes_per_cell, 1e-6);
+  for (int c = 0; c < cells; ++c)
+    for (Eigen::Index i = 0; i < mesh.vertices.cols(); ++i) {
+      const double cx = (c + 0.5) * n / cells;
+      positions.push_back(std::fmod(cx + mesh.vertices(0, i) / dx, n));
+      positions.push_back(n / 2.0 + mesh.vertices(1, i) / dx);
+      positions.push_back(n / 2.0 + mesh.vertices(2, i) / dx);
+    }
+  std::vector<double> velocities(positions.size());
+
   std::vector<double> membrane_s, fluid_s;
   for (int r = 0; r <= repetitions; ++r) {  // r = 0 warms caches and pages up
     auto t0 = clock_type::now();
-    membrane_step(c, forces);
+    for (int c = 0; c < cells; ++c) {
+      forces.setZero();
+      membrane::membrane_forces(cell, mesh.vertices, forces);
+    }
     const double m = seconds_since(t0);
     t0 = clock_type::now();
-    fluid::spread_forces(fluid::DeltaKernel::Cosine4, c.positions, c.forces, *c.solver);
-    c.solver->step();
-    fluid::interpolate_velocities(fluid::DeltaKernel::Cosine4, c.positions, *c.solver, velocities);
-    c.solver->force_field().clear();
+    fluid::spread_forces(fluid::DeltaKernel::Cosine4, positions, lattice_forces, *solver);
+    solver->step();
+    fluid::interpolate_velocities(fluid::DeltaKernel::Cosine4, positions, *solver, velocities);
+    solver->force_field().clear();
     const double f = seconds_since(t0);
     if (r > 0) {
       membrane_s.push_back(m);
@@ -269,39 +192,18 @@ int main() {
       coupling[{t.name, cells}] = median(runs);
     }
 
-  std::printf("latency per step (median of 5 x 40 steps): coupler loop with mock participants over ZeroMQ,\n"
+  std::printf("coupling overhead per step (median): coupler loop with mock participants over ZeroMQ,\n"
               "compute = membrane forces (2562 nodes per cell) + fluid spread/step/interpolate (D3Q19 TRT),\n"
-              "one after the other in one thread; OpenMP threads: %d\n\n", omp_get_max_threads());
-  std::printf("%10s %6s %6s %12s %12s %12s %10s\n", "fluid", "cells", "link", "latency ms", "membrane ms",
-              "fluid ms", "latency");
+              "OpenMP threads: %d\n\n", omp_get_max_threads());
+  std::printf("%10s %6s %6s %12s %12s %12s %10s\n", "fluid", "cells", "link", "coupling ms", "membrane ms",
+              "fluid ms", "overhead");
   for (int n : fluid_sizes)
     for (int cells : cell_counts) {
-      Case c = make_case(n, cells);
-      const Compute k = compute_seconds_per_step(c, 15);
+      const Compute c = compute_seconds_per_step(n, cells, 15);
       for (const auto& t : transports) {
-        const double l = coupling[{t.name, cells}];
-        std::printf("%10d %6d %6s %12.3f %12.3f %12.3f %9.2f %%\n", n * n * n, cells, t.name, 1e3 * l,
-                    1e3 * k.membrane, 1e3 * k.fluid, 100 * l / (k.membrane + k.fluid));
-      }
-    }
-
-  std::printf("\ncoupled steps (15 rounds, each: compute x 5, then 20 coupled steps):\n"
-              "compute = membrane + fluid in one thread as above; coupled: wall time per step of the coupler's\n"
-              "loop with participants computing the same; overhead = median over rounds of coupled / compute - 1\n\n");
-  std::printf("%10s %6s %6s %12s %12s %10s\n", "fluid", "cells", "link", "compute ms", "coupled ms", "overhead");
-  for (int n : fluid_sizes)
-    for (int cells : cell_counts) {
-      Case c = make_case(n, cells);
-      for (const auto& t : transports) {
-        std::vector<double> compute, coupled, ratio;
-        for (int r = 0; r < 15; ++r) {
-          const Compute k = compute_seconds_per_step(c, 5);
-          compute.push_back(k.membrane + k.fluid);
-          coupled.push_back(coupled_seconds_per_step(t.bind, c, 20));
-          ratio.push_back(coupled.back() / compute.back());
-        }
-        std::printf("%10d %6d %6s %12.3f %12.3f %9.2f %%\n", n * n * n, cells, t.name, 1e3 * median(compute),
-                    1e3 * median(coupled), 100 * (median(ratio) - 1));
+        const double k = coupling[{t.name, cells}];
+        std::printf("%10d %6d %6s %12.3f %12.3f %12.3f %9.2f %%\n", n * n * n, cells, t.name, 1e3 * k,
+                    1e3 * c.membrane, 1e3 * c.fluid, 100 * k / (c.membrane + c.fluid));
       }
     }
   std::printf("\ntarget: overhead <= 3 %% for the 1e6-cell fluid\n");
