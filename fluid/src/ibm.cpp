@@ -76,6 +76,34 @@ void check_sizes(std::span<const double> positions, std::size_t other, const cha
                 "pass 3 values (x, y, z) per Lagrangian point in both arrays");
 }
 
+// Calls visit(cell, scale x weights, {x, y, z}) for every fluid cell of the stencil.
+template <class Visit>
+void for_each_fluid_node(const PointStencil& p, int width, const Grid& grid, double scale, Visit&& visit) {
+  for (int c = 0; c < width; ++c) {
+    const int z = p.node[2][c];
+    if (z < 0) continue;
+    for (int b = 0; b < width; ++b) {
+      const int y = p.node[1][b];
+      if (y < 0) continue;
+      const double wyz = scale * p.weight[1][b] * p.weight[2][c];
+      const std::size_t row = static_cast<std::size_t>(grid.n[0]) * (y + static_cast<std::size_t>(grid.n[1]) * z);
+      for (int a = 0; a < width; ++a) {
+        const int x = p.node[0][a];
+        if (x < 0) continue;
+        const std::int32_t cell = grid.fluid_index[row + x];
+        if (cell >= 0) visit(cell, p.weight[0][a] * wyz, std::array<int, 3>{x, y, z});
+      }
+    }
+  }
+}
+
+// Calls visit(cell, weight, {x, y, z}) for every fluid cell of the stencil with its normalised
+// weight D and its lattice coordinates.
+template <class Visit>
+void for_each_cell(const PointStencil& p, int width, const Grid& grid, Visit&& visit) {
+  for_each_fluid_node(p, width, grid, p.scale, visit);
+}
+
 PointStencil make_stencil(DeltaKernel kernel, int width, double s, const Grid& grid, const double* X) {
   PointStencil p{};
   for (int a = 0; a < 3; ++a) {
@@ -93,45 +121,11 @@ PointStencil make_stencil(DeltaKernel kernel, int width, double s, const Grid& g
     }
   }
   double sum = 0.0;
-  for (int c = 0; c < width; ++c) {
-    const int z = p.node[2][c];
-    if (z < 0) continue;
-    for (int b = 0; b < width; ++b) {
-      const int y = p.node[1][b];
-      if (y < 0) continue;
-      const double wyz = p.weight[1][b] * p.weight[2][c];
-      const std::size_t row = static_cast<std::size_t>(grid.n[0]) * (y + static_cast<std::size_t>(grid.n[1]) * z);
-      for (int a = 0; a < width; ++a) {
-        const int x = p.node[0][a];
-        if (x >= 0 && grid.fluid_index[row + x] >= 0) sum += p.weight[0][a] * wyz;
-      }
-    }
-  }
+  for_each_fluid_node(p, width, grid, 1.0, [&](std::int32_t, double w, const std::array<int, 3>&) { sum += w; });
   p.scale = sum > 0.0 ? 1.0 / sum : 0.0;
   return p;
 }
 
-// Calls visit(cell, weight, {x, y, z}) for every fluid cell of the stencil with its normalised
-// weight D and its lattice coordinates.
-template <class Visit>
-void for_each_cell(const PointStencil& p, int width, const Grid& grid, Visit&& visit) {
-  for (int c = 0; c < width; ++c) {
-    const int z = p.node[2][c];
-    if (z < 0) continue;
-    for (int b = 0; b < width; ++b) {
-      const int y = p.node[1][b];
-      if (y < 0) continue;
-      const double wyz = p.scale * p.weight[1][b] * p.weight[2][c];
-      const std::size_t row = static_cast<std::size_t>(grid.n[0]) * (y + static_cast<std::size_t>(grid.n[1]) * z);
-      for (int a = 0; a < width; ++a) {
-        const int x = p.node[0][a];
-        if (x < 0) continue;
-        const std::int32_t cell = grid.fluid_index[row + x];
-        if (cell >= 0) visit(cell, p.weight[0][a] * wyz, std::array<int, 3>{x, y, z});
-      }
-    }
-  }
-}
 
 }  // namespace
 
