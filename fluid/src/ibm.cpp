@@ -126,6 +126,16 @@ PointStencil make_stencil(DeltaKernel kernel, int width, double s, const Grid& g
   return p;
 }
 
+// The stencil of every point (3 coordinates each, lattice units).
+std::vector<PointStencil> make_stencils(DeltaKernel kernel, std::span<const double> positions, const Grid& grid) {
+  const int width = stencil_width(kernel);
+  const double s = half_width(kernel);
+  const std::ptrdiff_t points = static_cast<std::ptrdiff_t>(positions.size() / 3);
+  std::vector<PointStencil> stencils(static_cast<std::size_t>(points));
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t l = 0; l < points; ++l) stencils[l] = make_stencil(kernel, width, s, grid, &positions[3 * l]);
+  return stencils;
+}
 
 }  // namespace
 
@@ -134,11 +144,8 @@ std::size_t spread_forces(DeltaKernel kernel, std::span<const double> positions,
   check_sizes(positions, forces.size(), "force");
   const Grid grid = grid_of(fluid);
   const int width = stencil_width(kernel);
-  const double s = half_width(kernel);
   const std::ptrdiff_t points = static_cast<std::ptrdiff_t>(positions.size() / 3);
-  std::vector<PointStencil> stencils(static_cast<std::size_t>(points));
-#pragma omp parallel for schedule(static)
-  for (std::ptrdiff_t l = 0; l < points; ++l) stencils[l] = make_stencil(kernel, width, s, grid, &positions[3 * l]);
+  const std::vector<PointStencil> stencils = make_stencils(kernel, positions, grid);
 
   ForceField& field = fluid.force_field();
   std::size_t stranded = 0;
@@ -166,11 +173,8 @@ std::size_t interpolate_velocities(DeltaKernel kernel, std::span<const double> p
   check_sizes(positions, velocities.size(), "velocity");
   const Grid grid = grid_of(fluid);
   const int width = stencil_width(kernel);
-  const double s = half_width(kernel);
   const std::ptrdiff_t points = static_cast<std::ptrdiff_t>(positions.size() / 3);
-  std::vector<PointStencil> stencils(static_cast<std::size_t>(points));
-#pragma omp parallel for schedule(static)
-  for (std::ptrdiff_t l = 0; l < points; ++l) stencils[l] = make_stencil(kernel, width, s, grid, &positions[3 * l]);
+  const std::vector<PointStencil> stencils = make_stencils(kernel, positions, grid);
 
   std::array<int, 3> lo{grid.n}, hi{-1, -1, -1};
   for (const PointStencil& p : stencils)
