@@ -196,28 +196,31 @@ Message at_step(MessageType type, std::uint64_t step, double time) {
 }
 }  // namespace
 
+namespace {
+// CHECKPOINT / OUTPUT: where to write; their *_DONE: the files written.
+Message to_directory(MessageType type, std::uint64_t step, double time, std::string directory) {
+  Message m = at_step(type, step, time);
+  m.map.set_text("directory", std::move(directory));
+  return m;
+}
+Message with_files(MessageType type, std::uint64_t step, const std::vector<std::string>& files) {
+  Message m = at_step(type, step, 0.0);
+  m.map.set_text("files", join_lines(files));
+  return m;
+}
+}  // namespace
+
 Message make_checkpoint(std::uint64_t step, double time, std::string directory) {
-  Message m = at_step(MessageType::checkpoint, step, time);
-  m.map.set_text("directory", std::move(directory));
-  return m;
+  return to_directory(MessageType::checkpoint, step, time, std::move(directory));
 }
-
 Message make_checkpoint_done(std::uint64_t step, std::vector<std::string> files) {
-  Message m = at_step(MessageType::checkpoint_done, step, 0.0);
-  m.map.set_text("files", join_lines(files));
-  return m;
+  return with_files(MessageType::checkpoint_done, step, files);
 }
-
 Message make_output(std::uint64_t step, double time, std::string directory) {
-  Message m = at_step(MessageType::output, step, time);
-  m.map.set_text("directory", std::move(directory));
-  return m;
+  return to_directory(MessageType::output, step, time, std::move(directory));
 }
-
 Message make_output_done(std::uint64_t step, std::vector<std::string> files) {
-  Message m = at_step(MessageType::output_done, step, 0.0);
-  m.map.set_text("files", join_lines(files));
-  return m;
+  return with_files(MessageType::output_done, step, files);
 }
 
 std::string read_directory(const Message& m) {
