@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "cases.hpp"
+#include "frame_cases.hpp"
 #include "plexus/protocol/messages.hpp"
 #include "wire.hpp"
 
@@ -33,8 +34,17 @@ Program start(const Target& t, const std::string& coupling = "") {
 }
 
 protocol::Message hello() { return protocol::make_hello({"fluid", "plexus-conform", {"output", "checkpoint"}}); }
+protocol::Message config() { return protocol::make_config({0, dt, "conformance fluid"}); }
 
-// HELLO, WELCOME, CONFIG and the first STEP.
+// The coupler under test, started, and the played fluid connected to it.
+struct Setup {
+  Program coupler;
+  zmq::context_t ctx;
+  RawPeer fluid;
+  explicit Setup(const Target& t) : coupler(start(t)), fluid(RawPeer::dealer(ctx, endpoint_of(t), "fluid")) {}
+};
+
+// HELLO, WELCOME and CONFIG.
 void handshake(RawPeer& f) {
   f.send(hello());
   const protocol::Message w = f.expect(MessageType::welcome, 15s, "after HELLO");
@@ -42,7 +52,13 @@ void handshake(RawPeer& f) {
   const protocol::Welcome welcome = protocol::read_welcome(w);
   if (welcome.units != "SI") throw Fail("WELCOME gives units '" + welcome.units + "', not SI");
   if (welcome.config.find("[fluid]") == std::string::npos) throw Fail("WELCOME config lacks the [fluid] section");
-  f.send(protocol::make_config({0, dt, "conformance fluid"}));
+  f.send(config());
+}
+
+// The handshake, up to the first STEP received.
+void to_first_step(RawPeer& f) {
+  handshake(f);
+  f.expect(MessageType::step, 10s, "after CONFIG");
 }
 
 // Answers STEP n with STEP_DONE n+1 until BYE, checking step numbers and times t_n = n dt.
@@ -59,25 +75,28 @@ void serve_to_bye(RawPeer& f, std::uint64_t from) {
   f.send(protocol::make_bye("done"));
 }
 
-// After the first STEP, a mangled message must be answered with ERROR naming `fault`, and the
-// coupler must end the run non-zero.
-Case refused(std::string fault, std::function<void(RawFrames&)> mangle, bool before_config = false) {
-  return [fault, mangle, before_config](const Target& t) {
-    Program p = start(t);
-    zmq::context_t ctx;
-    RawPeer f = RawPeer::dealer(ctx, endpoint_of(t), "fluid");
-    if (before_config) {
-      f.send(hello());
-      f.expect(MessageType::welcome, 15s, "after HELLO");
-      f.send(protocol::make_config({0, dt, "conformance fluid"}), mangle);
+// All steps and BYE after the handshake; the coupler must then exit 0 (`what` ended it).
+void runs_to_end(RawPeer& f, Program& coupler, const std::string& what) {
+  serve_to_bye(f, 0);
+  expect_exit(coupler, true, 10s, what);
+}
+
+// A mangled message must be answered with ERROR naming its fault, and the coupler must end the
+// run non-zero. The wrong session is played on CONFIG, the other frames on the STEP_DONE of the
+// first STEP (docs/conformance.md).
+Case refused(const Malformed& frame) {
+  return [frame](const Target& t) {
+    Setup s(t);
+    if (frame.fault == "wrong_session") {
+      s.fluid.send(hello());
+      s.fluid.expect(MessageType::welcome, 15s, "after HELLO");
+      send_malformed(s.fluid, config(), frame);
     } else {
-      handshake(f);
-      f.expect(MessageType::step, 10s, "after CONFIG");
-      f.send(protocol::make_step_done(1, dt), mangle);
+      to_first_step(s.fluid);
+      send_malformed(s.fluid, protocol::make_step_done(1, dt), frame);
     }
-    expect_error_fault(f, fault, 10s);
-    expect_exit(p, false, 10s, "a message refused with " + fault);
-    expect_output_names(p, {"fluid"});
+    expect_exit(s.coupler, false, 10s, "a message refused with " + frame.fault);
+    expect_output_names(s.coupler, {"fluid"});
     return true;
   };
 }
@@ -88,15 +107,12 @@ Case peer_lost(int sig) {
     ForkedPeer fluid([&](const std::function<void()>& reached) {
       zmq::context_t ctx;
       RawPeer f = RawPeer::dealer(ctx, endpoint_of(t), "fluid");
-      handshake(f);
-      f.expect(MessageType::step, 10s, "after CONFIG");
+      to_first_step(f);
       reached();
       for (;;) (void)f.receive(1000ms);
     });
     if (!fluid.wait_reached(30s)) throw Fail("the played fluid never got its first STEP");
-    fluid.signal(sig);
-    expect_exit(p, false, 10s, std::string(sig == SIGKILL ? "kill -9" : "SIGSTOP") + " of the fluid mid-step");
-    expect_output_names(p, {"fluid", "step 0"});
+    lose_peer(fluid, sig, p, "the fluid mid-step", {"fluid", "step 0"});
     return true;
   };
 }
@@ -104,69 +120,52 @@ Case peer_lost(int sig) {
 }  // namespace
 
 std::vector<NamedCase> coupler_cases() {
-  return {
+  std::vector<NamedCase> cases = {
       {"handshake-ok",
        [](const Target& t) {
-         Program p = start(t);
-         zmq::context_t ctx;
-         RawPeer f = RawPeer::dealer(ctx, endpoint_of(t), "fluid");
-         handshake(f);
-         serve_to_bye(f, 0);
-         expect_exit(p, true, 10s, "the end of the run");
+         Setup s(t);
+         handshake(s.fluid);
+         runs_to_end(s.fluid, s.coupler, "the end of the run");
          return true;
        }},
       // A fluid that lists streamed steps in HELLO gets them confirmed in WELCOME
       // (docs/protocol.md 4.2.1); without membranes the coupler still drives it with STEP.
       {"streamed-steps",
        [](const Target& t) {
-         Program p = start(t);
-         zmq::context_t ctx;
-         RawPeer f = RawPeer::dealer(ctx, endpoint_of(t), "fluid");
-         f.send(protocol::make_hello({"fluid", "plexus-conform", {"output", "checkpoint", std::string(protocol::streamed_steps)}}));
-         const protocol::Message w = f.expect(MessageType::welcome, 15s, "after HELLO");
+         Setup s(t);
+         s.fluid.send(protocol::make_hello(
+             {"fluid", "plexus-conform", {"output", "checkpoint", std::string(protocol::streamed_steps)}}));
+         const protocol::Message w = s.fluid.expect(MessageType::welcome, 15s, "after HELLO");
          if (!protocol::read_welcome(w).streamed_steps)
            throw Fail("WELCOME does not confirm the streamed steps the HELLO listed (key streamed_steps)");
-         f.send(protocol::make_config({0, dt, "conformance fluid"}));
-         serve_to_bye(f, 0);
-         expect_exit(p, true, 10s, "the end of the run");
+         s.fluid.send(config());
+         runs_to_end(s.fluid, s.coupler, "the end of the run");
          return true;
        }},
       {"version-major-refused",
        [](const Target& t) {
-         Program p = start(t);
-         zmq::context_t ctx;
-         RawPeer f = RawPeer::dealer(ctx, endpoint_of(t), "fluid");
-         f.send(hello(), [](RawFrames& fr) {
-           put_u16(fr, major_at, 2);
-           put_u16(fr, minor_at, 0);
-         });
-         const protocol::Message e = f.expect(MessageType::error, 10s, "after a HELLO of protocol 2.0");
+         Setup s(t);
+         s.fluid.send(hello(), as_protocol_2_0);
+         const protocol::Message e = s.fluid.expect(MessageType::error, 10s, "after a HELLO of protocol 2.0");
          const protocol::ErrorReport r = protocol::read_error(e);
          if (r.fault != "major_mismatch") throw Fail("ERROR names the fault '" + r.fault + "', not major_mismatch");
          if (r.reason.find("2.0") == std::string::npos || r.reason.find("1.") == std::string::npos)
            throw Fail("the refusal does not name both versions: " + r.reason);
-         expect_exit(p, false, 10s, "a refused HELLO");
+         expect_exit(s.coupler, false, 10s, "a refused HELLO");
          return true;
        }},
       {"version-minor-accepted",
        [](const Target& t) {
-         Program p = start(t);
-         zmq::context_t ctx;
-         RawPeer f = RawPeer::dealer(ctx, endpoint_of(t), "fluid");
-         f.send(hello(), [](RawFrames& fr) { put_u16(fr, minor_at, 9); });
-         f.expect(MessageType::welcome, 15s, "after a HELLO of protocol 1.9");
-         f.send(protocol::make_config({0, dt, "conformance fluid"}));
-         serve_to_bye(f, 0);
-         expect_exit(p, true, 10s, "the end of the run");
+         Setup s(t);
+         s.fluid.send(hello(), as_protocol_1_9);
+         s.fluid.expect(MessageType::welcome, 15s, "after a HELLO of protocol 1.9");
+         s.fluid.send(config());
+         runs_to_end(s.fluid, s.coupler, "the end of the run");
          return true;
        }},
-      {"wrong-session", refused("wrong_session", [](RawFrames& fr) { put_u64(fr, session_at, 12345); }, true)},
-      {"unknown-type", refused("unknown_type", [](RawFrames& fr) { put_u16(fr, type_at, 99); })},
-      {"truncated-frame", refused("truncated", [](RawFrames& fr) { fr[0].resize(40); })},
-      {"oversized-frame", refused("oversized", [](RawFrames& fr) { fr[0].resize(64); })},
-      {"out-of-order-sequence", refused("out_of_order", [](RawFrames& fr) { put_u64(fr, sequence_at, 9); })},
-      {"peer-killed", peer_lost(SIGKILL)},
-      {"peer-frozen", peer_lost(SIGSTOP)},
+  };
+  append(cases, failure_cases(refused, peer_lost, 12345, 9));
+  append(cases, {
       {"peer-never-connects",
        [](const Target& t) {
          Program p = start(t);
@@ -176,26 +175,20 @@ std::vector<NamedCase> coupler_cases() {
        }},
       {"abort-propagation",
        [](const Target& t) {
-         Program p = start(t);
-         zmq::context_t ctx;
-         RawPeer f = RawPeer::dealer(ctx, endpoint_of(t), "fluid");
-         handshake(f);
-         f.expect(MessageType::step, 10s, "after CONFIG");
-         f.send(protocol::make_abort({"fluid", "conformance: the fluid diverged"}));
-         const protocol::Abort a = protocol::read_abort(f.expect(MessageType::abort, 10s, "after the fluid's ABORT"));
+         Setup s(t);
+         to_first_step(s.fluid);
+         s.fluid.send(protocol::make_abort({"fluid", "conformance: the fluid diverged"}));
+         const protocol::Abort a = protocol::read_abort(s.fluid.expect(MessageType::abort, 10s, "after the fluid's ABORT"));
          if (a.origin != "fluid") throw Fail("the coupler's ABORT names the origin '" + a.origin + "', not fluid");
-         expect_exit(p, false, 10s, "an ABORT from the fluid");
-         expect_output_names(p, {"fluid", "diverged"});
+         expect_exit(s.coupler, false, 10s, "an ABORT from the fluid");
+         expect_output_names(s.coupler, {"fluid", "diverged"});
          return true;
        }},
       {"clean-bye",
        [](const Target& t) {
-         Program p = start(t);
-         zmq::context_t ctx;
-         RawPeer f = RawPeer::dealer(ctx, endpoint_of(t), "fluid");
-         handshake(f);
-         serve_to_bye(f, 0);
-         expect_exit(p, true, 10s, "BYE");
+         Setup s(t);
+         handshake(s.fluid);
+         runs_to_end(s.fluid, s.coupler, "BYE");
          if (!std::filesystem::exists(t.work / "run" / "summary.txt")) throw Fail("no summary.txt after a clean end");
          return true;
        }},
@@ -216,11 +209,11 @@ std::vector<NamedCase> coupler_cases() {
          }
          RawPeer f = RawPeer::dealer(ctx, endpoint_of(t), "fluid", transport::CurveClient{allowed, server.public_key});
          handshake(f);
-         serve_to_bye(f, 0);
-         expect_exit(p, true, 10s, "the end of the run with the allowed key");
+         runs_to_end(f, p, "the end of the run with the allowed key");
          return true;
        }},
-  };
+  });
+  return cases;
 }
 
 }  // namespace plexus::conform

@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "cases.hpp"
+#include "frame_cases.hpp"
 #include "plexus/common/config.hpp"
 #include "plexus/coupler/scene.hpp"
 #include "plexus/protocol/messages.hpp"
@@ -25,6 +26,16 @@ std::string endpoint_of(const Target& t) { return "ipc://" + (t.work / "coupler.
 std::vector<std::string> argv_of(const Target& t, const std::string& endpoint) {
   return {t.program.string(), "--connect", endpoint};
 }
+
+// The played coupler, bound, and the participant under test started against it.
+struct Setup {
+  zmq::context_t ctx;
+  RawPeer coupler;
+  Program program;
+  explicit Setup(const Target& t)
+      : coupler(RawPeer::router(ctx, endpoint_of(t), session, t.role)),
+        program(argv_of(t, endpoint_of(t)), t.work / "program.log") {}
+};
 
 // The participant's part of the scene and its attachments, as plexus-coupler sends them.
 struct Welcome {
@@ -149,16 +160,13 @@ void abort_ends_it(RawPeer& c, Program& p) {
   expect_output_names(p, {"coupler"});
 }
 
-// A well-formed STEP, mangled, must be answered with ERROR naming `fault`.
-Case refused(std::string fault, std::function<void(RawFrames&)> mangle) {
-  return [fault, mangle](const Target& t) {
-    zmq::context_t ctx;
-    RawPeer c = RawPeer::router(ctx, endpoint_of(t), session, t.role);
-    Program p(argv_of(t, endpoint_of(t)), t.work / "program.log");
-    const double dt = handshake(c, t);
-    c.send(protocol::make_step(0, 0, dt), mangle);
-    expect_error_fault(c, fault, 10s);
-    abort_ends_it(c, p);
+// A well-formed STEP, mangled, must be answered with ERROR naming its fault.
+Case refused(const Malformed& frame) {
+  return [frame](const Target& t) {
+    Setup s(t);
+    const double dt = handshake(s.coupler, t);
+    send_malformed(s.coupler, protocol::make_step(0, 0, dt), frame);
+    abort_ends_it(s.coupler, s.program);
     return true;
   };
 }
@@ -176,9 +184,7 @@ Case peer_lost(int sig) {
     });
     Program p(argv_of(t, endpoint_of(t)), t.work / "program.log");
     if (!coupler.wait_reached(45s)) throw Fail("the handshake with the played coupler did not complete");
-    coupler.signal(sig);
-    expect_exit(p, false, 10s, std::string(sig == SIGKILL ? "kill -9" : "SIGSTOP") + " of its coupler");
-    expect_output_names(p, {"coupler"});
+    lose_peer(coupler, sig, p, "its coupler", {"coupler"});
     return true;
   };
 }
@@ -186,55 +192,40 @@ Case peer_lost(int sig) {
 }  // namespace
 
 std::vector<NamedCase> participant_cases() {
-  return {
+  std::vector<NamedCase> cases = {
       {"handshake-ok",
        [](const Target& t) {
-         zmq::context_t ctx;
-         RawPeer c = RawPeer::router(ctx, endpoint_of(t), session, t.role);
-         Program p(argv_of(t, endpoint_of(t)), t.work / "program.log");
-         handshake(c, t);
-         bye(c, p);
+         Setup s(t);
+         handshake(s.coupler, t);
+         bye(s.coupler, s.program);
          return true;
        }},
       {"version-major-refused",
        [](const Target& t) {
-         zmq::context_t ctx;
-         RawPeer c = RawPeer::router(ctx, endpoint_of(t), session, t.role);
-         Program p(argv_of(t, endpoint_of(t)), t.work / "program.log");
-         hello_welcome(c, t, [](RawFrames& f) {
-           put_u16(f, major_at, 2);
-           put_u16(f, minor_at, 0);
-         });
-         expect_exit(p, false, 10s, "a WELCOME of protocol 2.0");
-         expect_output_names(p, {"2.0"});
+         Setup s(t);
+         hello_welcome(s.coupler, t, as_protocol_2_0);
+         expect_exit(s.program, false, 10s, "a WELCOME of protocol 2.0");
+         expect_output_names(s.program, {"2.0"});
          return true;
        }},
       {"version-minor-accepted",
        [](const Target& t) {
-         zmq::context_t ctx;
-         RawPeer c = RawPeer::router(ctx, endpoint_of(t), session, t.role);
-         Program p(argv_of(t, endpoint_of(t)), t.work / "program.log");
-         hello_welcome(c, t, [](RawFrames& f) { put_u16(f, minor_at, 9); });
-         c.expect(MessageType::config, 30s, "after a WELCOME of protocol 1.9");
-         bye(c, p);
+         Setup s(t);
+         hello_welcome(s.coupler, t, as_protocol_1_9);
+         s.coupler.expect(MessageType::config, 30s, "after a WELCOME of protocol 1.9");
+         bye(s.coupler, s.program);
          return true;
        }},
       {"streamed-steps",
        [](const Target& t) {
-         zmq::context_t ctx;
-         RawPeer c = RawPeer::router(ctx, endpoint_of(t), session, t.role);
-         Program p(argv_of(t, endpoint_of(t)), t.work / "program.log");
-         const bool applies = streamed_steps(c, t, 3);
-         bye(c, p);
+         Setup s(t);
+         const bool applies = streamed_steps(s.coupler, t, 3);
+         bye(s.coupler, s.program);
          return applies;
        }},
-      {"wrong-session", refused("wrong_session", [](RawFrames& f) { put_u64(f, session_at, session + 1); })},
-      {"unknown-type", refused("unknown_type", [](RawFrames& f) { put_u16(f, type_at, 99); })},
-      {"truncated-frame", refused("truncated", [](RawFrames& f) { f[0].resize(40); })},
-      {"oversized-frame", refused("oversized", [](RawFrames& f) { f[0].resize(64); })},
-      {"out-of-order-sequence", refused("out_of_order", [](RawFrames& f) { put_u64(f, sequence_at, 7); })},
-      {"peer-killed", peer_lost(SIGKILL)},
-      {"peer-frozen", peer_lost(SIGSTOP)},
+  };
+  append(cases, failure_cases(refused, peer_lost, session + 1, 7));
+  append(cases, {
       {"peer-never-connects",
        [](const Target& t) {
          auto argv = argv_of(t, endpoint_of(t));
@@ -246,25 +237,21 @@ std::vector<NamedCase> participant_cases() {
        }},
       {"abort-propagation",
        [](const Target& t) {
-         zmq::context_t ctx;
-         RawPeer c = RawPeer::router(ctx, endpoint_of(t), session, t.role);
-         Program p(argv_of(t, endpoint_of(t)), t.work / "program.log");
-         const double dt = handshake(c, t);
-         step(c, t, 0, dt);
+         Setup s(t);
+         const double dt = handshake(s.coupler, t);
+         step(s.coupler, t, 0, dt);
          const std::string origin = t.role == "fluid" ? "membrane/0" : "fluid";
-         c.send(protocol::make_abort({origin, "conformance: the other participant diverged"}));
-         expect_exit(p, false, 10s, "an ABORT from " + origin);
-         expect_output_names(p, {origin});
+         s.coupler.send(protocol::make_abort({origin, "conformance: the other participant diverged"}));
+         expect_exit(s.program, false, 10s, "an ABORT from " + origin);
+         expect_output_names(s.program, {origin});
          return true;
        }},
       {"clean-bye",
        [](const Target& t) {
-         zmq::context_t ctx;
-         RawPeer c = RawPeer::router(ctx, endpoint_of(t), session, t.role);
-         Program p(argv_of(t, endpoint_of(t)), t.work / "program.log");
-         const double dt = handshake(c, t);
-         for (std::uint64_t n = 0; n < 3; ++n) step(c, t, n, dt);
-         bye(c, p);
+         Setup s(t);
+         const double dt = handshake(s.coupler, t);
+         for (std::uint64_t n = 0; n < 3; ++n) step(s.coupler, t, n, dt);
+         bye(s.coupler, s.program);
          return true;
        }},
       // The program gets its key pair with --curve-key FILE (public key in FILE.pub) and the
@@ -300,7 +287,8 @@ std::vector<NamedCase> participant_cases() {
          bye(c, p);
          return true;
        }},
-  };
+  });
+  return cases;
 }
 
 }  // namespace plexus::conform
