@@ -11,41 +11,32 @@
 #include <gtest/gtest.h>
 
 #include "plexus/common/error.hpp"
-#include "plexus/membrane/generators.hpp"
-#include "plexus/membrane/topology.hpp"
-#include "plexus/membrane/tweezers.hpp"
+#include "tweezers_support.hpp"
 
 namespace plexus::membrane {
 namespace {
 
 TEST(OpticalTweezers, CoarseCellInsideTheMillsRange) {
-  const Mesh mesh = evans_fung_rbc(3);
-  const Membrane membrane = make_membrane(mesh, build_topology(mesh), human_rbc_moduli());
-  std::vector<double> forces;
   const std::vector<int> used{0, 2, 4, 9};  // 0, 30.754, 67.964, 192.688 pN
-  for (int i : used) forces.push_back(mills_2004()[i].force);
-  Positions shape = mesh.vertices;
-  const std::vector<TweezersPoint> curve = stretch_cell(membrane, shape, forces);
+  const test::StretchedCell cell = test::stretch_human_rbc(3, used);
+  const std::vector<TweezersPoint>& curve = cell.curve;
   for (std::size_t k = 0; k < used.size(); ++k) {
     const TweezersMeasurement& m = mills_2004()[used[k]];
     const TweezersPoint& p = curve[k];
     ASSERT_TRUE(p.relaxation.converged) << "F = " << m.force << " N";
-    EXPECT_GT(p.axial_diameter, m.axial_lo) << "F = " << m.force;
-    EXPECT_LT(p.axial_diameter, m.axial_hi) << "F = " << m.force;
-    EXPECT_GT(p.transverse_diameter, m.transverse_lo) << "F = " << m.force;
-    EXPECT_LT(p.transverse_diameter, m.transverse_hi) << "F = " << m.force;
+    test::expect_inside_mills_range(p, m);
     if (k > 0) {
       EXPECT_GT(p.axial_diameter, curve[k - 1].axial_diameter);
       EXPECT_LT(p.transverse_diameter, curve[k - 1].transverse_diameter);
     }
   }
   // The volume penalty holds the enclosed volume (the cytosol is incompressible) to 1 %.
-  EXPECT_NEAR(enclosed_volume(membrane, shape) / membrane.reference.volume, 1, 1e-2);
+  EXPECT_NEAR(enclosed_volume(cell.membrane, cell.shape) / cell.membrane.reference.volume, 1, 1e-2);
 }
 
 TEST(OpticalTweezers, BadLoadsAreRefused) {
   const Mesh mesh = evans_fung_rbc(2);
-  const Membrane membrane = make_membrane(mesh, build_topology(mesh), human_rbc_moduli());
+  const Membrane membrane = test::human_rbc(mesh);
   Positions shape = mesh.vertices;
   EXPECT_THROW(stretch_cell(membrane, shape, {-1e-12}), Error);
   TweezersOptions bad;

@@ -5,20 +5,13 @@
 
 #include <gtest/gtest.h>
 
-#include "plexus/membrane/generators.hpp"
-#include "plexus/membrane/topology.hpp"
-#include "plexus/membrane/tweezers.hpp"
+#include "tweezers_support.hpp"
 
 namespace plexus::membrane {
 namespace {
 
 TEST(OpticalTweezers, MillsCurveWithTheHumanParameterSet) {
-  const Mesh mesh = evans_fung_rbc(4);
-  const Membrane membrane = make_membrane(mesh, build_topology(mesh), human_rbc_moduli());
-  std::vector<double> forces;
-  for (const TweezersMeasurement& m : mills_2004()) forces.push_back(m.force);
-  Positions shape = mesh.vertices;
-  const std::vector<TweezersPoint> curve = stretch_cell(membrane, shape, forces);
+  const std::vector<TweezersPoint> curve = test::stretch_human_rbc(4, test::all_mills_rows()).curve;
 
   std::printf("| F (pN) | D_A (um) | Mills D_A mean | error | D_T (um) | Mills D_T mean | error | iterations |\n");
   for (std::size_t i = 0; i < curve.size(); ++i) {
@@ -29,10 +22,7 @@ TEST(OpticalTweezers, MillsCurveWithTheHumanParameterSet) {
                 p.axial_diameter * 1e6, m.axial_mean * 1e6, 100 * (p.axial_diameter / m.axial_mean - 1),
                 p.transverse_diameter * 1e6, m.transverse_mean * 1e6,
                 100 * (p.transverse_diameter / m.transverse_mean - 1), p.relaxation.iterations);
-    EXPECT_GT(p.axial_diameter, m.axial_lo) << "F = " << m.force;
-    EXPECT_LT(p.axial_diameter, m.axial_hi) << "F = " << m.force;
-    EXPECT_GT(p.transverse_diameter, m.transverse_lo) << "F = " << m.force;
-    EXPECT_LT(p.transverse_diameter, m.transverse_hi) << "F = " << m.force;
+    test::expect_inside_mills_range(p, m);
   }
 }
 
