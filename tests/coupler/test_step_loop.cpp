@@ -199,6 +199,15 @@ std::size_t index_of(const std::vector<Event>& events, const std::string& who, b
 
 fs::path scratch(const std::string& name) { return fs::temp_directory_path() / ("plexus-step-loop-" + name); }
 
+// The order of the data at step n, streamed or not: X_n, F_n reach the fluid after the membrane
+// sent them, and u reaches the membrane after the fluid sent it.
+void expect_data_after_its_sender(const std::vector<Event>& e, std::uint64_t n) {
+  EXPECT_LT(index_of(e, "membrane/0", false, MessageType::positions_forces, n),
+            index_of(e, "fluid", true, MessageType::positions_forces, n));
+  EXPECT_LT(index_of(e, "fluid", false, MessageType::velocities, n),
+            index_of(e, "membrane/0", true, MessageType::velocities, n));
+}
+
 }  // namespace
 
 // Which participants announce streamed steps: neither (protocol 1.0 participants), both, or one.
@@ -267,12 +276,9 @@ TEST(StepLoop, StreamedStepsKeepTheCausalOrder) {
   ASSERT_FALSE(r.fault) << r.fault->what();
   const auto& e = r.events;
   for (std::uint64_t n = 0; n < 4; ++n) {
-    EXPECT_LT(index_of(e, "membrane/0", false, MessageType::positions_forces, n),
-              index_of(e, "fluid", true, MessageType::positions_forces, n));
+    expect_data_after_its_sender(e, n);
     EXPECT_LT(index_of(e, "fluid", true, MessageType::positions_forces, n),
               index_of(e, "fluid", false, MessageType::velocities, n));
-    EXPECT_LT(index_of(e, "fluid", false, MessageType::velocities, n),
-              index_of(e, "membrane/0", true, MessageType::velocities, n));
     EXPECT_LT(index_of(e, "membrane/0", true, MessageType::velocities, n),
               index_of(e, "membrane/0", false, MessageType::positions_forces, n + 1));
   }
@@ -285,12 +291,9 @@ TEST(StepLoop, CausalOrderAndTimesAcrossParticipants) {
   ASSERT_FALSE(r.fault) << r.fault->what();
   const auto& e = r.events;
   for (std::uint64_t n = 0; n < 4; ++n) {
-    EXPECT_LT(index_of(e, "membrane/0", false, MessageType::positions_forces, n),
-              index_of(e, "fluid", true, MessageType::positions_forces, n));
+    expect_data_after_its_sender(e, n);
     EXPECT_LT(index_of(e, "fluid", true, MessageType::positions_forces, n),
               index_of(e, "fluid", true, MessageType::step, n));
-    EXPECT_LT(index_of(e, "fluid", false, MessageType::velocities, n),
-              index_of(e, "membrane/0", true, MessageType::velocities, n));
     if (n + 1 < 4)
       for (const char* who : {"fluid", "membrane/0"})
         EXPECT_LT(index_of(e, who, false, MessageType::step_done, n + 1),
