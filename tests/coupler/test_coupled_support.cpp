@@ -38,6 +38,31 @@ fs::path capsule_scene(const fs::path& dir, std::int64_t steps, std::int64_t out
   return path;
 }
 
+std::string box_channel_scene(const std::string& name, const std::string& size, const std::string& collision,
+                              const std::string& tau, const std::string& inlet_peak_velocity) {
+  const bool inlet = !inlet_peak_velocity.empty();
+  std::ostringstream s;
+  s << "[scene]\n"
+    << "name = \"" << name << "\"\n"
+    << "[domain]\n"
+    << "dx = \"1 um\"\n"
+    << "size = " << size << "\n"
+    << "[geometry]\n"
+    << "shape = \"box\"\n"
+    << "[boundaries]\n"
+    << "x = \"" << (inlet ? "inlet-outlet" : "periodic") << "\"\n"
+    << "y = \"periodic\"\n"
+    << "z = \"walls\"\n";
+  if (inlet) s << "peak_velocity = \"" << inlet_peak_velocity << "\"\n";
+  s << "[fluid]\n"
+    << "lattice = \"D3Q19\"\n"
+    << "collision = \"" << collision << "\"\n"
+    << "density = \"1025 kg/m^3\"\n"
+    << "viscosity = \"1.2 mPa*s\"\n"
+    << "tau = " << tau << "\n";
+  return s.str();
+}
+
 Child::Child(const std::vector<std::string>& argv, const fs::path& log) {
   const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) throw std::runtime_error("cannot create " + log.string());

@@ -1,4 +1,4 @@
-// Helpers of the coupled-run tests: shortened copies of configs/capsule_shear.toml, child
+// Helpers of the coupled-run tests: shortened copies of configs/capsule_shear.toml, fluid-only box scenes, child
 // processes with bounded waits, and reading back what a run wrote (CSV series, HDF5 datasets).
 #pragma once
 #include <sys/types.h>
@@ -17,6 +17,13 @@ std::filesystem::path program(const std::string& name);  // PLEXUS_BINARY_DIR/bi
 // checkpoints every so many steps (0: none) and, if not empty, this [coupling] endpoint.
 std::filesystem::path capsule_scene(const std::filesystem::path& dir, std::int64_t steps, std::int64_t output_every,
                                     std::int64_t checkpoint_every, const std::string& endpoint = "");
+
+// The head of a fluid-only scene of plasma (D3Q19, this collision and tau) in a box of `size`
+// (a TOML array) at dx = 1 um, periodic in y between walls at the z faces; along x periodic, or
+// inlet-outlet at this peak velocity if one is given. It ends inside [fluid]: further [fluid]
+// keys and the later sections are the caller's.
+std::string box_channel_scene(const std::string& name, const std::string& size, const std::string& collision,
+                              const std::string& tau, const std::string& inlet_peak_velocity = "");
 
 // A child process in its own process group, its output to `log`.
 class Child {

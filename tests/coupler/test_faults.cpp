@@ -143,9 +143,13 @@ FaultOutcome fault_mid_run(const std::string& name, const Fault& fault) {
   return r;
 }
 
-// A lost participant: the coupler names it and the step it was in, in the launcher's output
-// and in its own log, and the launcher names it as the first failure.
-void expect_participant_named(const FaultOutcome& r, const std::string& role, const std::string& first_failure) {
+// A participant lost to `fault` mid-run: the launcher reports `exit` (how it ended) and names it
+// as the first failure; the coupler names it and the step it was in, in the launcher's output
+// and in its own log.
+void expect_participant_fault_reported(const std::string& name, const Fault& fault, const std::string& exit,
+                                       const std::string& role, const std::string& first_failure) {
+  const FaultOutcome r = fault_mid_run(name, fault);
+  EXPECT_NE(r.launcher.find("plexus: " + role + " " + exit), std::string::npos) << r.launcher;
   ASSERT_GE(r.step_written, 2 * output_every) << r.launcher;
   EXPECT_NE(r.launcher.find("(first failure: " + first_failure + ")"), std::string::npos) << r.launcher;
   EXPECT_GE(fault_step(r.launcher, "coupler: run aborted: " + role), r.step_written) << r.launcher;
@@ -153,23 +157,20 @@ void expect_participant_named(const FaultOutcome& r, const std::string& role, co
 }
 
 TEST(Faults, FluidKilledMidRun) {
-  const FaultOutcome r = fault_mid_run("fault-kill-fluid", {"plexus-fluid", SIGKILL});
-  EXPECT_NE(r.launcher.find("plexus: fluid exited with status 137"), std::string::npos) << r.launcher;
-  expect_participant_named(r, "fluid", "fluid");
+  expect_participant_fault_reported("fault-kill-fluid", {"plexus-fluid", SIGKILL}, "exited with status 137",
+                                    "fluid", "fluid");
 }
 
 TEST(Faults, MembraneKilledMidRun) {
-  const FaultOutcome r = fault_mid_run("fault-kill-membrane", {"plexus-membrane", SIGKILL});
-  EXPECT_NE(r.launcher.find("plexus: membrane/0 exited with status 137"), std::string::npos) << r.launcher;
-  expect_participant_named(r, "membrane/0", "membrane/0");
+  expect_participant_fault_reported("fault-kill-membrane", {"plexus-membrane", SIGKILL}, "exited with status 137",
+                                    "membrane/0", "membrane/0");
 }
 
 // A frozen membrane keeps its socket open: the coupler finds it by its silent heartbeat, the
 // launcher kills it (SIGTERM cannot reach a stopped process).
 TEST(Faults, MembraneStoppedMidRun) {
-  const FaultOutcome r = fault_mid_run("fault-stop-membrane", {"plexus-membrane", SIGSTOP});
-  EXPECT_NE(r.launcher.find("plexus: membrane/0 was stopped by signal"), std::string::npos) << r.launcher;
-  expect_participant_named(r, "membrane/0", "membrane/0 (stopped)");
+  expect_participant_fault_reported("fault-stop-membrane", {"plexus-membrane", SIGSTOP}, "was stopped by signal",
+                                    "membrane/0", "membrane/0 (stopped)");
 }
 
 // A frozen coupler: each participant loses it by heartbeat and says at which step; the
@@ -193,24 +194,8 @@ TEST(Faults, CouplerStoppedMidRun) {
 TEST(Faults, UnstableFlowStopsWithStepLocationValueAndFix) {
   const fs::path dir = fresh_directory("fault-unstable");
   const fs::path scene = dir / "unstable.toml";
-  std::ofstream(scene) << R"([scene]
-name = "unstable-channel"
-[domain]
-dx = "1 um"
-size = ["8 um", "4 um", "20 um"]
-[geometry]
-shape = "box"
-[boundaries]
-x = "periodic"
-y = "periodic"
-z = "walls"
-[fluid]
-lattice = "D3Q19"
-collision = "BGK"
-density = "1025 kg/m^3"
-viscosity = "1.2 mPa*s"
-tau = 0.51
-body_force = ["1e11 N/m^3", "0 N/m^3", "0 N/m^3"]
+  std::ofstream(scene) << box_channel_scene("unstable-channel", R"(["8 um", "4 um", "20 um"])", "BGK", "0.51")
+                       << R"(body_force = ["1e11 N/m^3", "0 N/m^3", "0 N/m^3"]
 [time]
 steps = 5000
 [output]

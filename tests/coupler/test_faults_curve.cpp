@@ -24,25 +24,7 @@ void write_key_pair(const fs::path& secret, const transport::CurveKeyPair& keys)
 // Plane Poiseuille flow (configs/channel_poiseuille.toml, shortened), fluid only, CURVE on with
 // the fluid's public key allowed. The [coupling] section comes last, so keys can be appended.
 std::string curve_channel_scene() {
-  return R"([scene]
-name = "curve-channel"
-[domain]
-dx = "1 um"
-size = ["16 um", "4 um", "10 um"]
-[geometry]
-shape = "box"
-[boundaries]
-x = "inlet-outlet"
-y = "periodic"
-z = "walls"
-peak_velocity = "60 um/s"
-[fluid]
-lattice = "D3Q19"
-collision = "TRT"
-density = "1025 kg/m^3"
-viscosity = "1.2 mPa*s"
-tau = 1.0
-[time]
+  return box_channel_scene("curve-channel", R"(["16 um", "4 um", "10 um"])", "TRT", "1.0", "60 um/s") + R"([time]
 steps = 20
 [coupling]
 connect_timeout = "30 s"
