@@ -69,6 +69,24 @@ std::string snapshot_xml(const std::string& file, double time, const std::vector
   return xml + "      </Grid>\n";
 }
 
+// The cells of snapshot file `file` (named `name`), read back to rebuild the index on resume.
+std::vector<StoredCell> stored_cells(hid_t file, const std::string& name) {
+  std::vector<StoredCell> cells;
+  for (const std::string& group_name : h5::link_names(file)) {
+    h5::Handle group = h5::check(H5Gopen2(file, group_name.c_str(), H5P_DEFAULT), H5Gclose,
+                                 "cannot open group " + group_name + " of " + name,
+                                 "remove snapshot files that were not written by plexus from the run directory");
+    StoredCell c{group_name, 0, {}, detail::stored_node_field(group, "positions", 1, name), {}};
+    c.triangle_array = detail::stored_node_field(group, "triangles", 1, name).array;
+    c.triangles = c.triangle_array.dims.front();
+    for (const std::string& field : h5::link_names(group)) {
+      if (field != "positions" && field != "triangles") c.fields.push_back(detail::stored_node_field(group, field, 1, name));
+    }
+    cells.push_back(std::move(c));
+  }
+  return cells;
+}
+
 }  // namespace
 
 CellSeriesWriter::CellSeriesWriter(fs::path run_dir, Precision precision)
@@ -83,36 +101,18 @@ CellSeriesWriter::CellSeriesWriter(NoIndexYet, fs::path run_dir, Precision preci
 
 CellSeriesWriter CellSeriesWriter::resume(fs::path run_dir, Precision precision, std::int64_t restart_step) {
   CellSeriesWriter writer(NoIndexYet{}, std::move(run_dir), precision);
-  h5::QuietErrors quiet;
-  for (const detail::StoredSnapshot& s : detail::stored_snapshots(writer.run_dir_, "cells", restart_step)) {
-    h5::Handle file = h5::open_file_read_only((writer.run_dir_ / s.file).string());
-    std::vector<StoredCell> cells;
-    for (const std::string& group_name : h5::link_names(file)) {
-      h5::Handle group = h5::check(H5Gopen2(file, group_name.c_str(), H5P_DEFAULT), H5Gclose,
-                                   "cannot open group " + group_name + " of " + s.file,
-                                   "remove snapshot files that were not written by plexus from the run directory");
-      StoredCell c{group_name, 0, {}, detail::stored_node_field(group, "positions", 1, s.file), {}};
-      c.triangle_array = detail::stored_node_field(group, "triangles", 1, s.file).array;
-      c.triangles = c.triangle_array.dims.front();
-      for (const std::string& name : h5::link_names(group)) {
-        if (name != "positions" && name != "triangles") c.fields.push_back(detail::stored_node_field(group, name, 1, s.file));
-      }
-      cells.push_back(std::move(c));
-    }
+  const auto read = [](hid_t file, const detail::StoredSnapshot& s) -> Snapshot {
+    const std::vector<StoredCell> cells = stored_cells(file, s.file);
     const double time = h5::read_double_attribute(file, "time");
-    writer.snapshots_.push_back({time, snapshot_xml(s.file, time, cells)});
-    writer.last_step_ = s.step;
-  }
+    return {time, snapshot_xml(s.file, time, cells)};
+  };
+  writer.last_step_ = detail::read_stored_series(writer.run_dir_, "cells", restart_step, writer.snapshots_, read);
   writer.write_index();
   return writer;
 }
 
 fs::path CellSeriesWriter::write(std::int64_t step, double time, std::span<const CellSurface> cells) {
-  if (step <= last_step_ || (!snapshots_.empty() && !(time > snapshots_.back().time))) {
-    throw Error("cell output: snapshot at step " + std::to_string(step) + ", t = " + xdmf::number(time) +
-                    " s does not follow step " + std::to_string(last_step_),
-                "write snapshots in order of increasing step and time");
-  }
+  detail::check_snapshot_order("cell output", step, time, last_step_, snapshots_);
   std::set<std::int64_t> ids;
   for (const CellSurface& c : cells) {
     check_cell(c);
@@ -123,12 +123,8 @@ fs::path CellSeriesWriter::write(std::int64_t step, double time, std::span<const
 
   const std::string name = detail::snapshot_name("cells", step);
   const fs::path path = run_dir_ / name;
-  const fs::path tmp = path.string() + ".tmp";
   std::vector<StoredCell> stored;
-  try {
-    h5::QuietErrors quiet;
-    h5::Handle file = h5::create_file(tmp.string());
-    detail::write_time_attributes(file, step, time);
+  detail::write_snapshot_file(path, step, time, [&](hid_t file) {
     h5::write_attribute(file, "cell_count", static_cast<std::int64_t>(cells.size()));
     for (const CellSurface& c : cells) {
       const std::string group_name = "cell_" + std::to_string(c.id);
@@ -148,13 +144,7 @@ fs::path CellSeriesWriter::write(std::int64_t step, double time, std::span<const
                         {name, "/" + group_name + "/triangles", {triangles, 3}, xdmf::NumberType::Int, 4}, x,
                         std::move(fields)});
     }
-    file.close("cannot close " + tmp.string());
-    commit_file(tmp, path);
-  } catch (...) {
-    std::error_code ignored;
-    fs::remove(tmp, ignored);
-    throw;
-  }
+  });
   snapshots_.push_back({time, snapshot_xml(name, time, stored)});
   last_step_ = step;
   write_index();
@@ -162,9 +152,7 @@ fs::path CellSeriesWriter::write(std::int64_t step, double time, std::span<const
 }
 
 void CellSeriesWriter::write_index() const {
-  std::string grids;
-  for (const Snapshot& s : snapshots_) grids += s.grid_xml;
-  write_file_atomically(index_path(), xdmf::temporal_collection_document("cells", grids));
+  detail::write_series_index(index_path(), "cells", snapshots_);
 }
 
 }  // namespace plexus::io

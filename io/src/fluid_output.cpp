@@ -55,11 +55,7 @@ FluidSeriesWriter::FluidSeriesWriter(NoIndexYet, fs::path run_dir, UniformGrid g
 }
 
 fs::path FluidSeriesWriter::write(std::int64_t step, double time, std::span<const NodeField> fields) {
-  if (step <= last_step_ || (!snapshots_.empty() && !(time > snapshots_.back().time))) {
-    throw Error("fluid output: snapshot at step " + std::to_string(step) + ", t = " + xdmf::number(time) +
-                    " s does not follow step " + std::to_string(last_step_),
-                "write snapshots in order of increasing step and time");
-  }
+  detail::check_snapshot_order("fluid output", step, time, last_step_, snapshots_);
   std::set<std::string> names;
   for (const NodeField& f : fields) {
     detail::check_field(f, grid_.node_count(), "fluid output");
@@ -70,13 +66,9 @@ fs::path FluidSeriesWriter::write(std::int64_t step, double time, std::span<cons
 
   const std::string name = detail::snapshot_name("fluid", step);
   const fs::path path = run_dir_ / name;
-  const fs::path tmp = path.string() + ".tmp";
   const auto [nx, ny, nz] = grid_.nodes;
   std::vector<xdmf::NodeAttribute> stored;
-  try {
-    h5::QuietErrors quiet;
-    h5::Handle file = h5::create_file(tmp.string());
-    detail::write_time_attributes(file, step, time);
+  detail::write_snapshot_file(path, step, time, [&](hid_t file) {
     h5::write_attribute(file, "dx", grid_.dx);
     h5::write_attribute(file, "dx_unit", std::string("m"));
     h5::write_attribute(file, "origin", std::span<const double>(grid_.origin));
@@ -86,13 +78,7 @@ fs::path FluidSeriesWriter::write(std::int64_t step, double time, std::span<cons
     for (const NodeField& f : fields) {
       stored.push_back(detail::write_node_field(file, f.name, f, {nz, ny, nx}, precision_, name));
     }
-    file.close("cannot close " + tmp.string());
-    commit_file(tmp, path);
-  } catch (...) {
-    std::error_code ignored;
-    fs::remove(tmp, ignored);
-    throw;
-  }
+  });
 
   snapshots_.push_back({time, grid_xml(name, time, grid_, stored)});
   last_step_ = step;
@@ -103,9 +89,7 @@ fs::path FluidSeriesWriter::write(std::int64_t step, double time, std::span<cons
 FluidSeriesWriter FluidSeriesWriter::resume(fs::path run_dir, UniformGrid grid, Precision precision,
                                             std::int64_t restart_step) {
   FluidSeriesWriter writer(NoIndexYet{}, std::move(run_dir), grid, precision);
-  h5::QuietErrors quiet;
-  for (const detail::StoredSnapshot& s : detail::stored_snapshots(writer.run_dir_, "fluid", restart_step)) {
-    h5::Handle file = h5::open_file_read_only((writer.run_dir_ / s.file).string());
+  const auto read = [&](hid_t file, const detail::StoredSnapshot& s) -> Snapshot {
     const std::vector<double> nodes = h5::read_double_array_attribute(file, "nodes");
     const std::vector<double> origin = h5::read_double_array_attribute(file, "origin");
     if (nodes != std::vector<double>{double(grid.nodes[0]), double(grid.nodes[1]), double(grid.nodes[2])} ||
@@ -117,17 +101,15 @@ FluidSeriesWriter FluidSeriesWriter::resume(fs::path run_dir, UniformGrid grid, 
     std::vector<xdmf::NodeAttribute> stored;
     for (const std::string& name : h5::link_names(file)) stored.push_back(detail::stored_node_field(file, name, 3, s.file));
     const double time = h5::read_double_attribute(file, "time");
-    writer.snapshots_.push_back({time, grid_xml(s.file, time, grid, stored)});
-    writer.last_step_ = s.step;
-  }
+    return {time, grid_xml(s.file, time, grid, stored)};
+  };
+  writer.last_step_ = detail::read_stored_series(writer.run_dir_, "fluid", restart_step, writer.snapshots_, read);
   writer.write_index();
   return writer;
 }
 
 void FluidSeriesWriter::write_index() const {
-  std::string grids;
-  for (const Snapshot& s : snapshots_) grids += s.grid_xml;
-  write_file_atomically(index_path(), xdmf::temporal_collection_document("fluid", grids));
+  detail::write_series_index(index_path(), "fluid", snapshots_);
 }
 
 }  // namespace plexus::io
