@@ -1,5 +1,6 @@
 // Checkpoints: bit-exact round trip (NaN payloads, denormals, signed zero, integer extremes),
 // refusal of missing or mis-shaped datasets, and the previous checkpoint surviving a crash.
+#include "error_message.hpp"
 #include "io_test_support.hpp"
 
 #include <plexus/common/error.hpp>
@@ -10,7 +11,6 @@
 #include <bit>
 #include <csignal>
 #include <fstream>
-#include <functional>
 #include <limits>
 
 #include <sys/wait.h>
@@ -20,6 +20,7 @@ namespace plexus::io {
 namespace {
 
 namespace fs = std::filesystem;
+using test::error_message;
 
 // Doubles whose bits a conversion would disturb: quiet and signalling NaNs with payloads, the
 // smallest and largest denormals, -0, infinities, and ordinary values.
@@ -35,15 +36,6 @@ std::vector<double> awkward_doubles() {
   std::vector<double> values;
   for (std::uint64_t b : awkward_bits()) values.push_back(std::bit_cast<double>(b));
   return values;
-}
-
-std::string error_message(const std::function<void()>& action) {
-  try {
-    action();
-  } catch (const Error& e) {
-    return e.message();
-  }
-  return "no plexus::Error";
 }
 
 void write_checkpoint(const fs::path& path, std::int64_t step) {

@@ -1,5 +1,6 @@
 // Fluid and cell snapshot series: HDF5 contents read back with the HDF5 C API, the XDMF indices
 // parsed as XML and the files opened with h5py by check_output.py, crash consistency, errors.
+#include "error_message.hpp"
 #include "example_run.hpp"
 #include "io_test_support.hpp"
 
@@ -10,7 +11,6 @@
 #include <gtest/gtest.h>
 
 #include <csignal>
-#include <functional>
 #include <fstream>
 #include <sstream>
 
@@ -22,6 +22,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace test::example;
+using test::error_message;
 using test::scratch_directory;
 
 std::string read_text(const fs::path& path) {
@@ -190,15 +191,6 @@ TEST(FluidSeries, OnlyTheFieldsPassedAreWritten) {
   EXPECT_NE(index.find("fluid_00000000.h5:/pressure"), std::string::npos);
   EXPECT_EQ(index.find("velocity"), std::string::npos);
   EXPECT_THROW(test::read_array(dir / "fluid_00000000.h5", "/velocity"), std::runtime_error);
-}
-
-std::string error_message(const std::function<void()>& action) {
-  try {
-    action();
-  } catch (const Error& e) {
-    return e.message();
-  }
-  return "no plexus::Error";
 }
 
 TEST(OutputErrors, UnwritableDirectoryIsRefusedNamingItAndTheReason) {
