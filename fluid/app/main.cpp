@@ -91,21 +91,29 @@ class FluidParticipant {
   // STEP (or the POSITIONS_FORCES marked then_step): collide and stream, then interpolate at the
   // spread positions (eq. 16) and answer. After then_step the last VELOCITIES ends the step
   // (docs/protocol.md 4.2.1); after STEP, STEP_DONE does.
+  // The step is split (FluidSolver::begin_step): the velocities go out once the cells under the
+  // stencils are done, and the rest of the box is swept while the membrane computes the next
+  // forces (docs/fluid.md, "Split steps"). Every 50th step is whole and checked for stability
+  // before its velocities go out, so that a blow-up stops the step it happened in.
   void step(const protocol::Message& msg) {
-    solver_->step();
-    // Checked before the velocities go out, so that a blow-up stops the step it happened in.
-    if (solver_->steps_done() % stability_interval == 0)
+    const bool checked = (solver_->steps_done() + 1) % stability_interval == 0;
+    if (checked) {
+      solver_->step();
       if (auto bad = solver_->check_stability()) {
         write_fields(series(fs::path(link_.run_directory()) / "instability", false),
                      msg.header.step + 1, msg.header.time + msg.header.dt);
         fail(bad->message(), bad->fix);
       }
+    } else {
+      solver_->begin_step();
+    }
     const double to_si = scene_.units.dx() / scene_.units.dt();
     for (auto& [origin, p] : points_) {
       fluid::interpolate_velocities(scene_.kernel, p.positions, *solver_, p.velocities);
       for (double& u : p.velocities) u *= to_si;
       link_.send(protocol::make_velocities(msg.header.step, msg.header.time, msg.header.dt, p.velocities, origin));
     }
+    if (!checked) solver_->finish_step();
     solver_->force_field().clear();
     if (msg.type() == MessageType::step)
       link_.send(protocol::make_step_done(msg.header.step + 1, msg.header.time + msg.header.dt));
