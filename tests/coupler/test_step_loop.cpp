@@ -294,10 +294,11 @@ TEST(StepLoop, CausalOrderAndTimesAcrossParticipants) {
     expect_data_after_its_sender(e, n);
     EXPECT_LT(index_of(e, "fluid", true, MessageType::positions_forces, n),
               index_of(e, "fluid", true, MessageType::step, n));
-    if (n + 1 < 4)
+    if (n + 1 < 4) {
       for (const char* who : {"fluid", "membrane/0"})
         EXPECT_LT(index_of(e, who, false, MessageType::step_done, n + 1),
                   index_of(e, "membrane/0", true, MessageType::step, n + 1));
+    }
   }
   for (const auto& ev : e) {
     if (!ev.in || ev.type == MessageType::welcome || ev.type == MessageType::bye) continue;
