@@ -5,8 +5,7 @@
 # lines: wall time per step, what the fluid and the membrane computed per step, and
 #   fluid idle = share of the wall time the fluid waited (for the exchange and the membrane),
 #   overhead   = wall / (fluid + membrane compute) - 1: what three processes cost over one
-#                doing the same work one after the other (below 0 where the exchange and the
-#                membrane overlap the fluid's sweep, docs/fluid.md "Split steps").
+#                doing the same work one after the other (docs/replace_membrane.md).
 #   bench/coupled_runs.sh <build-dir> [steps=200] [repetitions=3]   (PLEXUS_BENCH_SIZES="46 100": the n)
 set -euo pipefail
 if [ $# -lt 1 ]; then

@@ -6,8 +6,6 @@
 // Restarted from a checkpoint, it restores the populations and continues the field series.
 #include <CLI/CLI.hpp>
 
-#include <algorithm>
-#include <chrono>
 #include <iostream>
 #include <map>
 #include <optional>
@@ -27,58 +25,6 @@ namespace {
 
 constexpr double cs2 = 1.0 / 3.0;
 constexpr int stability_interval = 50;  // steps between two stability checks
-
-// Split steps or whole ones, whichever makes the coupled step shorter on this machine (docs/fluid.md,
-// "Split steps"): both give the same bits, but the split hides the exchange only where the cores
-// are free to run the other processes while the fluid sweeps. Trials of `trial` steps each,
-// alternating, `trials` of each kind; the kind with the lower median wall time per step is used
-// for `settled` steps, then tried again.
-class StepChooser {
- public:
-  bool split() const { return split_; }
-  // Called at the start of each step.
-  void tick() {
-    const auto now = std::chrono::steady_clock::now();
-    if (in_trial_ > 0) {
-      --in_trial_;
-      if (in_trial_ == 0) {
-        (split_ ? split_times_ : whole_times_)
-            .push_back(std::chrono::duration<double>(now - trial_start_).count());
-        next_trial(now);
-      }
-      return;
-    }
-    if (--left_ <= 0) next_trial(now);
-  }
-
- private:
-  static constexpr int trial = 50, trials = 3, settled = 5000;
-  void next_trial(std::chrono::steady_clock::time_point now) {
-    if (whole_times_.size() + split_times_.size() == 2 * trials) {
-      const double whole = median(whole_times_) / trial, split = median(split_times_) / trial;
-      if (decisions_++ == 0 || (split < whole) != split_chosen_)
-        std::cout << "fluid: " << (split < whole ? "split" : "whole") << " steps from now: " << 1e3 * whole
-                  << " ms per coupled step whole, " << 1e3 * split << " ms split\n"
-                  << std::flush;
-      split_ = split_chosen_ = split < whole;
-      whole_times_.clear();
-      split_times_.clear();
-      left_ = settled;
-      return;
-    }
-    split_ = whole_times_.size() > split_times_.size();
-    in_trial_ = trial;
-    trial_start_ = now;
-  }
-  static double median(std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    return v[v.size() / 2];
-  }
-  bool split_ = false, split_chosen_ = false;
-  int in_trial_ = 0, left_ = 0, decisions_ = 0;
-  std::chrono::steady_clock::time_point trial_start_;
-  std::vector<double> whole_times_, split_times_;
-};
 
 // Lagrangian points of one membrane participant, in lattice units, kept from the spread to
 // the interpolation so both use the same positions (power-consistent exchange, DESIGN.md).
@@ -145,32 +91,21 @@ class FluidParticipant {
   // STEP (or the POSITIONS_FORCES marked then_step): collide and stream, then interpolate at the
   // spread positions (eq. 16) and answer. After then_step the last VELOCITIES ends the step
   // (docs/protocol.md 4.2.1); after STEP, STEP_DONE does.
-  // Where it pays (StepChooser), the step is split (FluidSolver::begin_step): the velocities go
-  // out once the cells under the stencils are done, and the rest of the box is swept while the
-  // membrane computes the next forces. Every 50th step is whole and checked for stability before
-  // its velocities go out, so that a blow-up stops the step it happened in.
   void step(const protocol::Message& msg) {
-    chooser_.tick();
-    const bool checked = (solver_->steps_done() + 1) % stability_interval == 0;
-    const bool split = !checked && !points_.empty() && chooser_.split();
-    if (split) {
-      solver_->begin_step();
-    } else {
-      solver_->step();
-      if (checked)
-        if (auto bad = solver_->check_stability()) {
-          write_fields(series(fs::path(link_.run_directory()) / "instability", false),
-                       msg.header.step + 1, msg.header.time + msg.header.dt);
-          fail(bad->message(), bad->fix);
-        }
-    }
+    solver_->step();
+    // Checked before the velocities go out, so that a blow-up stops the step it happened in.
+    if (solver_->steps_done() % stability_interval == 0)
+      if (auto bad = solver_->check_stability()) {
+        write_fields(series(fs::path(link_.run_directory()) / "instability", false),
+                     msg.header.step + 1, msg.header.time + msg.header.dt);
+        fail(bad->message(), bad->fix);
+      }
     const double to_si = scene_.units.dx() / scene_.units.dt();
     for (auto& [origin, p] : points_) {
       fluid::interpolate_velocities(scene_.kernel, p.positions, *solver_, p.velocities);
       for (double& u : p.velocities) u *= to_si;
       link_.send(protocol::make_velocities(msg.header.step, msg.header.time, msg.header.dt, p.velocities, origin));
     }
-    if (split) solver_->finish_step();
     solver_->force_field().clear();
     if (msg.type() == MessageType::step)
       link_.send(protocol::make_step_done(msg.header.step + 1, msg.header.time + msg.header.dt));
@@ -248,7 +183,6 @@ class FluidParticipant {
   std::map<std::string, Points> points_;
   std::map<std::string, io::FluidSeriesWriter> writers_;
   std::optional<std::int64_t> restart_step_;  // the checkpoint's step, when restarted
-  StepChooser chooser_;
 };
 
 }  // namespace

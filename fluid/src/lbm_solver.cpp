@@ -26,22 +26,9 @@
 // copies run in any order, and the values computed in the solid lanes of fluid bricks never reach
 // a fluid cell. A bounce-back link into a ghost brick (no cell there is swept) is closed right
 // after its own brick, while its slots are in cache; the others after the whole sweep.
-//
-// Split steps (begin_step, finish_step). After a step, the populations a cell reads were
-// written by the sweep of the cells within one cell of it, by the copies of its own links and of
-// its periodic partner's across A (one cell away in the rows), and at the outlet from the donor
-// one cell upstream. So the near half sweeps every brick within 2 cells of a brick C holding a
-// touched cell and makes the copies of every brick within 2 cells of C (for an outlet cell: its
-// donor's neighbours, and the donor's periodic partner), then the outlet of the touched cells:
-// their moments are final. The far half sweeps the other bricks, then makes every copy and the whole outlet again.
-// A copy's destination is read in a step by a solid lane or a ghost only, whose result no fluid
-// cell takes, so the near half's copies change no far sweep; where a far sweep writes a copy's
-// destination (from a solid lane), the repeated copy restores it from a source that only its
-// link's cell writes. So the split step is the step, bit for bit (tests/fluid/test_lbm_split.cpp).
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <stdexcept>
 #include <new>
 #include <cstdio>
 #include <limits>
@@ -193,28 +180,12 @@ class LbmSolver final : public FluidSolver {
   }
 
   void step() override {
-    refuse_if_pending("step()");
-    sweep<Part::whole>(steps_ % 2 == 0);
+    if (steps_ % 2 == 0)
+      sweep<true>();
+    else
+      sweep<false>();
     ++steps_;
     for (const OutletCell& o : outlet_cells_) apply_outlet(o);
-  }
-
-  // The split step (see the top of the file, "Split steps").
-  void begin_step() override {
-    refuse_if_pending("begin_step()");
-    plan_near_part();
-    sweep<Part::near>(steps_ % 2 == 0);
-    ++steps_;
-    pending_ = true;
-    for (const OutletCell& o : outlet_cells_)
-      if (force_.is_touched[o.cell]) apply_outlet(o);
-  }
-  void finish_step() override {
-    if (!pending_) throw std::logic_error("FluidSolver::finish_step() without begin_step()");
-    sweep<Part::far>(steps_ % 2 == 1);
-    for (const OutletCell& o : outlet_cells_) apply_outlet(o);
-    for (std::uint32_t b : near_sweep_) in_near_sweep_[b] = 0;
-    pending_ = false;
   }
 
   std::int64_t steps_done() const override { return steps_; }
@@ -343,7 +314,11 @@ class LbmSolver final : public FluidSolver {
     return static_cast<std::size_t>(ba + 1) +
            brick_dims_[0] * (static_cast<std::size_t>(b + 1) + brick_dims_[1] * static_cast<std::size_t>(c + 1));
   }
-  std::array<int, 3> brick_position(std::size_t brick) const { return key_position(brick_key_[brick]); }
+  std::array<int, 3> brick_position(std::size_t brick) const {
+    const std::size_t key = brick_key_[brick];
+    return {static_cast<int>(key % brick_dims_[0]) - 1, static_cast<int>(key / brick_dims_[0] % brick_dims_[1]) - 1,
+            static_cast<int>(key / (brick_dims_[0] * brick_dims_[1])) - 1};
+  }
   // The slot of the cell at p (one cell beyond the box at most, wrapped across periodic faces of
   // the row axes), which is next to a fluid brick.
   std::size_t slot_at(const std::array<int, 3>& p) const {
@@ -408,33 +383,24 @@ class LbmSolver final : public FluidSolver {
 
   // One collide-and-stream sweep over the fluid bricks (the hot loop) through the SIMD kernels
   // of lbm_sweep.hpp, each brick with or without forcing as a whole, then the link copies.
-  // Part::near and Part::far are the two halves of a split step.
-  enum class Part { whole, near, far };
-  template <Part P>
-  void sweep(bool even) {
-    if (even)
-      sweep<P, true>();
-    else
-      sweep<P, false>();
-  }
-  template <Part P, bool Even>
+  template <bool Even>
   void sweep() {
     if (params_.collision == Collision::BGK)
-      sweep<P, Even, Collision::BGK>();
+      sweep<Even, Collision::BGK>();
     else
-      sweep<P, Even, Collision::TRT>();
+      sweep<Even, Collision::TRT>();
   }
-  template <Part P, bool Even, Collision C>
+  template <bool Even, Collision C>
   void sweep() {
     if (axis_ == 0)
-      sweep<P, Even, C, 0>();
+      sweep<Even, C, 0>();
     else if (axis_ == 1)
-      sweep<P, Even, C, 1>();
+      sweep<Even, C, 1>();
     else
-      sweep<P, Even, C, 2>();
+      sweep<Even, C, 2>();
   }
 
-  template <Part P, bool Even, Collision C, int A>
+  template <bool Even, Collision C, int A>
   void sweep() {
     using kernels::Forcing;
     const kernels::Sweep s{f_.data(), stride_};
@@ -444,59 +410,28 @@ class LbmSolver final : public FluidSolver {
     const std::size_t bricks = rows_.size();
     double* const f = f_.data();
     const std::size_t links = links_.size(), moving = moving_links_.size(), vectors = vector_links_.size();
-    const auto sweep_brick = [&](std::size_t b) {
-      const kernels::BrickRows& rows = rows_[b];
-      std::uint64_t any_touched;  // the lanes flags of the brick at once
-      static_assert(kernels::lanes == sizeof any_touched);
-      std::memcpy(&any_touched, touched + rows.row[kernels::row_of(0, 0)], sizeof any_touched);
-      switch (any_touched != 0 ? Forcing::Field : untouched) {
-        case Forcing::None:
-          kernels::collide_stream_brick<L, C, Forcing::None, Even, A>(s, rows, fluid_lanes_[b], relax_, force);
-          break;
-        case Forcing::Uniform:
-          kernels::collide_stream_brick<L, C, Forcing::Uniform, Even, A>(s, rows, fluid_lanes_[b], relax_, force);
-          break;
-        case Forcing::Field:
-          kernels::collide_stream_brick<L, C, Forcing::Field, Even, A>(s, rows, fluid_lanes_[b], relax_, force);
-          break;
-      }
-      for (std::uint32_t k = brick_links_begin_[b]; k < brick_links_begin_[b + 1]; ++k)
-        close_vector_link<Even>(brick_vector_links_[k]);
-    };
-    if constexpr (P == Part::near) {
-      const std::size_t near = near_sweep_.size();
-#pragma omp parallel if (near * kernels::lanes >= parallel_threshold)
-      {
-#pragma omp for schedule(static)
-        for (std::size_t k = 0; k < near; ++k) sweep_brick(near_sweep_[k]);
-#pragma omp for schedule(static)
-        for (std::size_t k = 0; k < near; ++k) {
-          const std::uint32_t b = near_sweep_[k];
-          for (std::uint32_t c = copies_begin_[b]; c < copies_begin_[b + 1]; ++c) {
-            const BrickCopy& l = brick_copies_[c];
-            for (std::uint32_t j = 0; j < l.width; ++j)
-              if constexpr (Even)
-                f[l.ghost + j] = f[l.partner + j] + l.delta;
-              else
-                f[l.partner + j] = f[l.ghost + j] + l.delta;
-          }
-        }
-      }
-      return;
-    }
     // One parallel region per step: the bricks, a barrier, then the links that wait for the sweep.
-    // The far half of a split step repeats the near half's copies, which leaves them unchanged.
 #pragma omp parallel if (fluid_cells() >= parallel_threshold)
     {
-      if constexpr (P == Part::whole) {
 #pragma omp for schedule(static)
-        for (std::size_t b = 0; b < bricks; ++b) sweep_brick(b);
-      } else {
-        // The far half runs while the other processes handle the velocities and compute: taken
-        // in chunks, so that a thread they preempt holds back only its own chunk.
-#pragma omp for schedule(static)
-        for (std::size_t b = 0; b < bricks; ++b)
-          if (!in_near_sweep_[b]) sweep_brick(b);
+      for (std::size_t b = 0; b < bricks; ++b) {
+        const kernels::BrickRows& rows = rows_[b];
+        std::uint64_t any_touched;  // the lanes flags of the brick at once
+        static_assert(kernels::lanes == sizeof any_touched);
+        std::memcpy(&any_touched, touched + rows.row[kernels::row_of(0, 0)], sizeof any_touched);
+        switch (any_touched != 0 ? Forcing::Field : untouched) {
+          case Forcing::None:
+            kernels::collide_stream_brick<L, C, Forcing::None, Even, A>(s, rows, fluid_lanes_[b], relax_, force);
+            break;
+          case Forcing::Uniform:
+            kernels::collide_stream_brick<L, C, Forcing::Uniform, Even, A>(s, rows, fluid_lanes_[b], relax_, force);
+            break;
+          case Forcing::Field:
+            kernels::collide_stream_brick<L, C, Forcing::Field, Even, A>(s, rows, fluid_lanes_[b], relax_, force);
+            break;
+        }
+        for (std::uint32_t k = brick_links_begin_[b]; k < brick_links_begin_[b + 1]; ++k)
+          close_vector_link<Even>(brick_vector_links_[k]);
       }
 #pragma omp for schedule(static) nowait
       for (std::size_t k = 0; k < links; ++k) close_link<Even>(links_[k]);
@@ -586,12 +521,10 @@ class LbmSolver final : public FluidSolver {
     brick_dims_ = plan.dims;
     const std::size_t keys = plan.dims[0] * plan.dims[1] * plan.dims[2];
     brick_slot_.assign(keys, -1);
-    key_mark_.assign(keys, 0);
     for (std::size_t key = 0; key < keys; ++key)
       if (plan.stored[key]) {
         brick_slot_[key] = static_cast<std::int32_t>(brick_key_.size());
         brick_key_.push_back(key);
-        brick_at_.push_back(key_position(key));
       }
     if (brick_key_.empty()) throw Error("fluid geometry: every cell is solid", "check the mask (0 = fluid, 1 = solid)");
     const std::size_t slots = kernels::lanes * brick_key_.size();
@@ -626,80 +559,6 @@ class LbmSolver final : public FluidSolver {
       for (int l = 0; l < kernels::lanes; ++l)
         if (plan.lanes_of[brick_key_[brick]] >> l & 1)
           fluid_slots_.push_back(static_cast<std::int32_t>(kernels::lanes * brick + l));
-  }
-
-  void refuse_if_pending(const char* what) const {
-    if (pending_)
-      throw std::logic_error(std::string("FluidSolver::") + what + " before finish_step() of the split step");
-  }
-
-  // The near half of a split step, from the bricks C holding a touched cell (see "Split steps"
-  // at the top): the sweep and the copies of every brick within 2 cells of C (along the brick
-  // axis: the next brick either way).
-  void plan_near_part() {
-    std::vector<BrickAt> c;
-    for (std::int32_t cell : force_.touched) {
-      const std::size_t brick = static_cast<std::size_t>(cell) / kernels::lanes;
-      const std::size_t key = brick_key_[brick];
-      if (!key_mark_[key]) c.push_back({key, brick_at_[brick]});
-      key_mark_[key] = 1;
-    }
-    for (const BrickAt& b : c) key_mark_[b.key] = 0;
-    near_sweep_ = fluid_bricks(dilate(std::move(c), 1, 2));
-    in_near_sweep_.resize(rows_.size());
-    for (std::uint32_t b : near_sweep_) in_near_sweep_[b] = 1;
-  }
-
-  // A brick key with its position (ba, b, c) in the grid of bricks (brick_key).
-  struct BrickAt {
-    std::size_t key;
-    std::array<int, 3> p;
-  };
-  // The bricks within `along` bricks along the brick axis and `rows` rows across it of those
-  // given (wrapped across periodic faces), one axis at a time.
-  std::vector<BrickAt> dilate(std::vector<BrickAt> bricks, int along, int rows) {
-    const std::array<int, 3> reach{along, rows, rows};
-    const std::array<std::ptrdiff_t, 3> stride{1, static_cast<std::ptrdiff_t>(brick_dims_[0]),
-                                               static_cast<std::ptrdiff_t>(brick_dims_[0] * brick_dims_[1])};
-    for (int d = 0; d < 3; ++d) {
-      const int axis = (axis_ + d) % 3;
-      const bool periodic = geo_.faces[2 * axis].kind == BoundaryKind::Periodic;
-      const int n = static_cast<int>(brick_dims_[d]) - 2;  // bricks along A, cells across
-      std::vector<BrickAt> out;
-      for (const BrickAt& b : bricks)
-        for (int o = -reach[d]; o <= reach[d]; ++o) {
-          int v = b.p[d] + o;
-          if (periodic) {
-            while (v < 0) v += n;
-            while (v >= n) v -= n;
-          } else if (v < -1 || v > n) {
-            continue;
-          }
-          const std::size_t key = static_cast<std::size_t>(static_cast<std::ptrdiff_t>(b.key) + (v - b.p[d]) * stride[d]);
-          if (key_mark_[key]) continue;
-          key_mark_[key] = 1;
-          BrickAt next = b;
-          next.key = key;
-          next.p[d] = v;
-          out.push_back(next);
-        }
-      for (const BrickAt& b : out) key_mark_[b.key] = 0;
-      bricks = std::move(out);
-    }
-    return bricks;
-  }
-  std::array<int, 3> key_position(std::size_t key) const {
-    return {static_cast<int>(key % brick_dims_[0]) - 1, static_cast<int>(key / brick_dims_[0] % brick_dims_[1]) - 1,
-            static_cast<int>(key / (brick_dims_[0] * brick_dims_[1])) - 1};
-  }
-  // The fluid bricks (indices into rows_) among those given, in storage order.
-  std::vector<std::uint32_t> fluid_bricks(const std::vector<BrickAt>& at) const {
-    std::vector<std::uint32_t> bricks;
-    for (const BrickAt& b : at)
-      if (brick_slot_[b.key] >= 0 && fluid_brick_[brick_slot_[b.key]] >= 0)
-        bricks.push_back(static_cast<std::uint32_t>(fluid_brick_[brick_slot_[b.key]]));
-    std::sort(bricks.begin(), bricks.end());
-    return bricks;
   }
 
   // The links of fluid cells to anything but a fluid cell, and the outlet cells.
@@ -763,7 +622,6 @@ class LbmSolver final : public FluidSolver {
   // mask, of pillars) is one vector of lanes copies; the others are copied one by one.
   void build_links() {
     brick_links_begin_.assign(rows_.size() + 1, 0);
-    copies_begin_.assign(1, 0);
     for (std::size_t b = 0; b < rows_.size(); ++b) {
       const auto own = static_cast<std::int32_t>(rows_[b].row[kernels::row_of(0, 0)]);
       std::array<int, 3> p[kernels::lanes];
@@ -778,21 +636,15 @@ class LbmSolver final : public FluidSolver {
         }
         if (vector) {  // ghost and partner of lane l: lane 0's + l
           (local ? brick_vector_links_ : vector_links_).push_back({lane[0].ghost, lane[0].partner});
-          if (local)
-            ++brick_links_begin_[b + 1];
-          else
-            brick_copies_.push_back({lane[0].ghost, lane[0].partner, 0.0, kernels::lanes});
+          if (local) ++brick_links_begin_[b + 1];
           continue;
         }
-        for (const LinkPlan& l : lane) {
+        for (const LinkPlan& l : lane)
           if (l.kind == LinkPlan::wall && l.delta != 0)
             moving_links_.push_back({l.ghost, l.partner, l.delta});
           else if (l.kind != LinkPlan::streams)
             links_.push_back({l.ghost, l.partner});
-          if (l.kind != LinkPlan::streams) brick_copies_.push_back({l.ghost, l.partner, l.delta, 1});
-        }
       }
-      copies_begin_.push_back(static_cast<std::uint32_t>(brick_copies_.size()));
     }
     for (std::size_t b = 0; b < rows_.size(); ++b) brick_links_begin_[b + 1] += brick_links_begin_[b];
     // In the order of the ghost slots: each direction's array is walked forward.
@@ -849,21 +701,6 @@ class LbmSolver final : public FluidSolver {
   std::vector<OutletCell> outlet_cells_;
   ForceField force_;
   std::int64_t steps_ = 0;
-  // Split steps: every link copy but those closed with their brick, by the fluid brick of the
-  // link's cell (brick b: brick_copies_[copies_begin_[b] .. copies_begin_[b + 1])), and the
-  // near half's plan.
-  struct BrickCopy {
-    std::uint32_t ghost, partner;
-    double delta;
-    std::uint32_t width;  // 1, or lanes for a vector link
-  };
-  std::vector<BrickCopy> brick_copies_;
-  std::vector<std::uint32_t> copies_begin_;
-  std::vector<std::uint32_t> near_sweep_;      // fluid bricks swept, and their copies made, in the near half
-  std::vector<std::uint8_t> in_near_sweep_;    // per fluid brick
-  std::vector<std::uint8_t> key_mark_;         // per brick key, 0 between plans
-  std::vector<std::array<int, 3>> brick_at_;   // storage number -> position in the grid of bricks
-  bool pending_ = false;                       // begin_step() done, finish_step() not yet
 };
 
 }  // namespace

@@ -9,5 +9,3 @@ plexus_test(test_lbm_sweep SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_lbm_sweep.cpp 
             LABEL unit TIMEOUT 60)
 plexus_test(test_lbm_storage SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_lbm_storage.cpp LIBS plexus::fluid
             LABEL unit TIMEOUT 120)
-plexus_test(test_lbm_split SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_lbm_split.cpp LIBS plexus::fluid
-            LABEL unit TIMEOUT 120)

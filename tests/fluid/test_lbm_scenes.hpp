@@ -23,43 +23,6 @@ inline void periodic(Geometry& g, int axis) {
   g.faces[2 * axis + 1].kind = BoundaryKind::Periodic;
 }
 
-// Inlet on XMin, outlet on XMax, a moving lid on ZMax, periodic y, a sphere in the way;
-// `scale` times the 21 x 13 x 11 box, sphere and all.
-inline Geometry inlet_scene(int scale = 1) {
-  const int nx = 21 * scale, ny = 13 * scale, nz = 11 * scale;
-  Geometry g = box(nx, ny, nz);
-  periodic(g, 1);
-  for (int z = 0; z < nz; ++z)
-    for (int y = 0; y < ny; ++y)
-      for (int x = 0; x < nx; ++x)
-        if (std::hypot(x - 9.0 * scale, y - 6.0 * scale, z - 5.0 * scale) < 3.2 * scale) g.solid[g.index(x, y, z)] = 1;
-  g.face(Face::XMin).kind = BoundaryKind::VelocityInlet;
-  g.face(Face::XMin).peak_velocity = 0.02;
-  g.face(Face::XMax).kind = BoundaryKind::Outlet;
-  g.face(Face::ZMax).kind = BoundaryKind::MovingWall;
-  g.face(Face::ZMax).wall_velocity = {0.01, 0.005, 0};
-  g.inlet_profile.resize(static_cast<std::size_t>(ny) * nz);
-  for (int z = 0; z < nz; ++z)
-    for (int y = 0; y < ny; ++y) g.inlet_profile[y + ny * z] = 4 * (z + 0.5) / nz * (1 - (z + 0.5) / nz);
-  return g;
-}
-
-// Periodic x and z, walls in y, pillars along z: the periodic copies run along every axis;
-// `scale` times the 19 x 10 x 9 box.
-inline Geometry periodic_scene(int scale = 1) {
-  const int nx = 19 * scale, ny = 10 * scale, nz = 9 * scale;
-  Geometry g = box(nx, ny, nz);
-  periodic(g, 0);
-  periodic(g, 2);
-  for (int z = 0; z < nz; ++z)
-    for (int y = 0; y < ny; ++y)
-      for (int x = 0; x < nx; ++x)
-        if (std::hypot(x - 5.0 * scale, y - 4.0 * scale) < 2.5 * scale ||
-            std::hypot(x - 14.0 * scale, y - 6.0 * scale) < 2.0 * scale)
-          g.solid[g.index(x, y, z)] = 1;
-  return g;
-}
-
 // Steps until the velocity field changes by less than tol (relative to its maximum) over
 // `every` steps, or max_steps; returns the steps taken.
 inline long run_to_steady(FluidSolver& s, double tol, long max_steps, int every = 200) {

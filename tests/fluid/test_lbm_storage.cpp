@@ -19,9 +19,40 @@ namespace plexus::fluid {
 namespace {
 
 using testing::box;
-using testing::inlet_scene;
 using testing::periodic;
-using testing::periodic_scene;
+
+// Inlet on XMin, outlet on XMax, a moving lid on ZMax, periodic y, a sphere in the way.
+Geometry inlet_scene() {
+  const int nx = 21, ny = 13, nz = 11;
+  Geometry g = box(nx, ny, nz);
+  periodic(g, 1);
+  for (int z = 0; z < nz; ++z)
+    for (int y = 0; y < ny; ++y)
+      for (int x = 0; x < nx; ++x)
+        if (std::hypot(x - 9.0, y - 6.0, z - 5.0) < 3.2) g.solid[g.index(x, y, z)] = 1;
+  g.face(Face::XMin).kind = BoundaryKind::VelocityInlet;
+  g.face(Face::XMin).peak_velocity = 0.02;
+  g.face(Face::XMax).kind = BoundaryKind::Outlet;
+  g.face(Face::ZMax).kind = BoundaryKind::MovingWall;
+  g.face(Face::ZMax).wall_velocity = {0.01, 0.005, 0};
+  g.inlet_profile.resize(static_cast<std::size_t>(ny) * nz);
+  for (int z = 0; z < nz; ++z)
+    for (int y = 0; y < ny; ++y) g.inlet_profile[y + ny * z] = 4 * (z + 0.5) / nz * (1 - (z + 0.5) / nz);
+  return g;
+}
+
+// Periodic x and z, walls in y, pillars along z: the periodic copies run along every axis.
+Geometry periodic_scene() {
+  const int nx = 19, ny = 10, nz = 9;
+  Geometry g = box(nx, ny, nz);
+  periodic(g, 0);
+  periodic(g, 2);
+  for (int z = 0; z < nz; ++z)
+    for (int y = 0; y < ny; ++y)
+      for (int x = 0; x < nx; ++x)
+        if (std::hypot(x - 5.0, y - 4.0) < 2.5 || std::hypot(x - 14.0, y - 6.0) < 2.0) g.solid[g.index(x, y, z)] = 1;
+  return g;
+}
 
 struct Fields {
   std::vector<double> u, rho;

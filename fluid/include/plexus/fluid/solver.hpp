@@ -44,14 +44,6 @@ class FluidSolver {
   // One collide + stream + boundaries step, with Guo forcing from force_field() and the
   // uniform body force. Does not clear the force field (the caller does, after interpolation).
   virtual void step() = 0;
-  // The same step in two parts, so that the fluid can send the velocities at the membrane before
-  // it sweeps the rest of the box (docs/fluid.md, "Overlapping the exchange"). After
-  // begin_step(), velocity() and density() of every cell that force_field() touches are those of
-  // the finished step, and steps_done() counts it; finish_step() does the rest. Between the two
-  // nothing else may be read or stepped. begin_step() then finish_step() gives the same bits as
-  // step(). A solver that cannot split does the whole step in begin_step().
-  virtual void begin_step() { step(); }
-  virtual void finish_step() {}
   virtual std::int64_t steps_done() const = 0;
 
   virtual const Geometry& geometry() const = 0;
