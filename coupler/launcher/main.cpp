@@ -87,6 +87,41 @@ bool wants_spin_up(const fluid::FluidScene& f, bool has_cells) {
   return f.spin_up.value_or(inlet && has_cells) && inlet;
 }
 
+// A stiff membrane (the implicit update) is resolved by the immersed boundary only where its mesh
+// is as coarse as the fluid grid and its nodes keep half a cell from the walls: node-scale modes
+// finer than the kernel cannot relax through the fluid and hold large, cancelling forces, and a
+// node within half a cell of a halfway bounce-back wall spreads them onto the wall's first fluid
+// cells. Both drive a spurious flow (docs/validation.md, "Mesh spacing and wall gap of a stiff
+// membrane": the seed's cell at edge 0.5 dx, 0.3 dx from a wall, 15 times the flow).
+void warn_stiff_resolution(const fluid::Geometry& g, const membrane::MembraneScene& ms) {
+  const fluid::WallDistance distance(g, 2.0);
+  for (std::size_t i = 0; i < ms.cells.size(); ++i) {
+    const auto& mesh = ms.cells[i].mesh;
+    double edges = 0;
+    for (const auto& t : mesh.triangles)
+      for (int k = 0; k < 3; ++k) edges += (mesh.vertices.col(t[k]) - mesh.vertices.col(t[(k + 1) % 3])).norm();
+    const double edge = edges / (3.0 * mesh.triangles.size()) / g.dx;  // interior edges counted twice, as all
+    if (edge < 0.7)
+      std::cout << "          warning: cell " << i << "'s mean mesh edge is " << edge
+                << " dx: with a stiff membrane, modes finer than the kernel hold large forces that drive a "
+                   "spurious flow (docs/validation.md, \"Mesh spacing and wall gap\"); use fewer subdivisions "
+                   "or a coarser dx for an edge near 1 dx\n";
+    double closest = 1e300;
+    std::size_t near = 0;
+    for (Eigen::Index n = 0; n < mesh.vertices.cols(); ++n) {
+      double X[3];
+      for (int a = 0; a < 3; ++a) X[a] = (mesh.vertices(a, n) - g.origin[a]) / g.dx;
+      const double d = distance.at(X);
+      closest = std::min(closest, d);
+      near += d < 0.5;
+    }
+    if (near > 0)
+      std::cout << "          warning: cell " << i << " starts with " << near << " membrane nodes within 0.5 dx of "
+                << "a wall (closest " << closest << " dx): a stiff membrane there drives a spurious flow "
+                << "(docs/validation.md, \"Mesh spacing and wall gap\"); move it at least 0.5 dx away\n";
+  }
+}
+
 // Options of the spin-up for this scene: the charging tau, the run's tau, and a field change
 // below 0.1 % per millisecond of the run, measured over 200 to 1000 steps (the change falls
 // monotonically, so the rate over a shorter interval is the conservative one).
@@ -268,6 +303,7 @@ int check(const fs::path& scene_path, const fs::path& mask_out = {}) {
       else
         std::cout << "contact: cell-wall repulsion off\n";
       check_cell_placement(g, ms);
+      if (ms.implicit.step_response > 0) warn_stiff_resolution(g, ms);
     } else {
       std::cout << "membrane: " << ms.cells.size() << " cells, membrane only: quasi-static, "
                 << (ms.loads ? ms.loads->forces.size() : 0) << " load steps\n";

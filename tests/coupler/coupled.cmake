@@ -30,3 +30,8 @@ plexus_test(test_spin_up_reuse SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_spin_up_re
             LIBS plexus_coupled_test_support LABEL integration TIMEOUT 200)
 add_dependencies(test_spin_up_reuse ${PLEXUS_COUPLED_PROGRAMS})
 target_compile_definitions(test_spin_up_reuse PRIVATE PLEXUS_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The seed's stiff cell next to a wall: the flow stays the flow at mesh edge ~dx; plexus check warns otherwise.
+plexus_test(test_stiff_wall SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_stiff_wall.cpp
+            LIBS plexus_coupled_test_support LABEL integration TIMEOUT 300)
+add_dependencies(test_stiff_wall ${PLEXUS_COUPLED_PROGRAMS})

@@ -1,0 +1,120 @@
+// The seed's stiff zebrafish cell next to a wall (docs/validation.md, "Mesh spacing and wall gap of
+// a stiff membrane"): with its mesh edge near dx the flow around it stays the flow, and plexus check
+// warns about the two settings that break that, a mesh much finer than dx and a node within half a
+// cell of a wall.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+
+#include "test_coupled_support.hpp"
+
+namespace fs = std::filesystem;
+using namespace plexus::test;
+
+namespace {
+
+// A 6 um slab channel 16 um wide (walls on y and z), the seed's inlet peak 60 um/s, D3Q19 TRT tau 2
+// at dx = 1 um (the zebrafish scenes' fluid); the seed's cell (10 x 6 x 2.5 um, seed moduli, the
+// implicit update) with its rim `gap` from the wall y = 0.
+std::string scene_text(int subdivisions, double gap_um, const std::string& duration) {
+  char text[2048];
+  std::snprintf(text, sizeof text, R"toml([scene]
+name = "stiff-cell-at-wall"
+[domain]
+dx = "1 um"
+size = ["40 um", "16 um", "6 um"]
+[geometry]
+shape = "box"
+[boundaries]
+x = "inlet-outlet"
+y = "walls"
+z = "walls"
+peak_velocity = "60 um/s"
+[fluid]
+lattice = "D3Q19"
+collision = "TRT"
+density = "1025 kg/m^3"
+viscosity = "1.2 mPa*s"
+tau = 2.0
+[membrane]
+law = "skalak"
+parameters = "seed"
+update = "implicit"
+[[cells]]
+shape = "zebrafish"
+subdivisions = %d
+center = ["20 um", "%.17g um", "3 um"]
+[time]
+duration = "%s"
+[output]
+interval = "%s"
+fluid = ["velocity"]
+)toml",
+                subdivisions, 3.0 + gap_um, duration.c_str(), duration.c_str());
+  return text;
+}
+
+fs::path write_scene(const fs::path& dir, const std::string& text) {
+  fs::create_directories(dir);
+  std::ofstream(dir / "scene.toml") << text;
+  return dir / "scene.toml";
+}
+
+double max_speed(const fs::path& file) {
+  const std::vector<double> u = read_dataset(file, "velocity");
+  double m = 0;
+  for (std::size_t i = 0; i + 2 < u.size(); i += 3) m = std::max(m, std::hypot(u[i], u[i + 1], u[i + 2]));
+  return m;
+}
+
+// The largest speed in the fluid at the end of a 0.25 ms run (585 steps) over that of the developed
+// flow the cell is released into (the output at t = 0, before any membrane force).
+double speed_ratio(const std::string& name, int subdivisions, double gap_um) {
+  const fs::path dir = fresh_directory(name);
+  const fs::path scene = write_scene(dir, scene_text(subdivisions, gap_um, "0.25 ms"));
+  EXPECT_EQ(run({program("plexus").string(), "run", scene.string(), "--out", (dir / "run").string()}, dir / "run.log",
+                std::chrono::seconds(240)),
+            0)
+      << read_text(dir / "run.log");
+  std::vector<fs::path> frames;
+  for (const auto& e : fs::directory_iterator(dir / "run"))
+    if (e.path().filename().string().rfind("fluid_", 0) == 0 && e.path().extension() == ".h5") frames.push_back(e.path());
+  std::sort(frames.begin(), frames.end());
+  if (frames.size() < 2) {
+    ADD_FAILURE() << "expected the fluid at t = 0 and at the end in " << dir / "run";
+    return 1e9;
+  }
+  const double before = max_speed(frames.front()), after = max_speed(frames.back());
+  std::printf("%s: max |u| %.1f um/s at t = 0, %.1f um/s at 0.25 ms\n", name.c_str(), before * 1e6, after * 1e6);
+  return after / before;
+}
+
+}  // namespace
+
+// Mesh edge ~1 dx (162 nodes), rim 0.6 dx from the wall: the fastest fluid stays within the cell's
+// blockage of the channel (the cell fills 12 % of its cross-section; without the wall the largest
+// speed rises from 61 to 75-82 um/s, measured): bound 1.5 times the developed flow's maximum.
+// Measured 1.29 (78.6 um/s). Kills the mesh at 642 nodes (edge 0.5 dx): watched, subdivisions = 3 at
+// this gap gives 170 um/s (2.8 times; 5 to 15 times at 0.5-0.3 dx over 0.25-2 ms, validation.md).
+TEST(StiffCellAtWall, FlowStaysTheFlowWithMeshEdgeNearDx) {
+  EXPECT_LT(speed_ratio("stiff-wall-coarse", 2, 0.6), 1.5);
+}
+
+// plexus check names both causes, and is silent for the resolved cell.
+TEST(StiffCellAtWall, CheckWarnsAboutFineMeshAndWallGap) {
+  const fs::path dir = fresh_directory("stiff-wall-check");
+  auto check = [&](int subdivisions, double gap, const std::string& name) {
+    const fs::path scene = write_scene(dir / name, scene_text(subdivisions, gap, "1 ms"));
+    EXPECT_EQ(run({program("plexus").string(), "check", scene.string()}, dir / (name + ".log")), 0);
+    return read_text(dir / (name + ".log"));
+  };
+  const std::string fine = check(3, 0.6, "fine");
+  EXPECT_NE(fine.find("mean mesh edge is 0.5"), std::string::npos) << fine;
+  const std::string close = check(2, 0.3, "close");
+  EXPECT_NE(close.find("within 0.5 dx of a wall"), std::string::npos) << close;
+  EXPECT_EQ(close.find("mean mesh edge"), std::string::npos) << close;
+  const std::string resolved = check(2, 0.6, "resolved");
+  EXPECT_EQ(resolved.find("warning: cell"), std::string::npos) << resolved;
+}
