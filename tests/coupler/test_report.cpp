@@ -88,7 +88,7 @@ void write_frames(const fs::path& dir) {
 // an interval of length 2 h(x), counted to within 1, and the columns' sum of 2 h(x) is the
 // midpoint rule of the area (error below 1 pixel here): |N - pi a b| <= 2a + 1. Away from it a
 // 3 x 3 speck and a smaller ellipse are not the cell. Kills: counting every cell pixel (adds the
-// speck and the second ellipse; checked), and (not yet checked) light/dark swapped in cell_pixels (counts the background).
+// speck and the second ellipse; checked), and light/dark swapped in cell_pixels (counts the background; checked).
 TEST(Report, FrameAreaOfAnEllipseIsPiABWithinTheStaircase) {
   const int width = 160, height = 100;
   const double a = 40, b = 25, cx = 60.3, cy = 50.6;

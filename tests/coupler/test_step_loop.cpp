@@ -275,7 +275,7 @@ INSTANTIATE_TEST_SUITE_P(Participants, StepLoopSequence,
 // [output] times: OUTPUT at the step nearest to each listed time (1.4 dt -> 1, 2.6 dt -> 3), with
 // none at the end when no interval is given. Kills: dropping `|| listed.count(n)` from the output
 // test in StepLoop::run (only step 0 is output; checked), and std::llround -> floor (steps 0, 1, 2;
-// not yet checked).
+// checked).
 TEST(StepLoop, OutputAtListedTimesTakesTheNearestStep) {
   const LoopRun r = run_loop(scratch("times"), {}, {}, [](coupler::LoopSettings& s) {
     s.output_every = 0;
@@ -288,7 +288,7 @@ TEST(StepLoop, OutputAtListedTimesTakesTheNearestStep) {
 }
 
 // A listed time after the end of a run given in steps is refused before the first step, naming
-// it. Meant to kill (not yet applied and watched): dropping the `k > last` check (the time is silently never output).
+// it. Kills: dropping the `k > last` check (the time is silently never output; checked).
 TEST(StepLoop, OutputTimeAfterTheEndIsRefused) {
   const LoopRun r = run_loop(scratch("times_late"), {}, {}, [](coupler::LoopSettings& s) {
     s.output_times = {0.0, 9.0 * dt};
