@@ -120,8 +120,8 @@ TEST(Report, FrameAreaOfAnEllipseIsPiABWithinTheStaircase) {
 
 // The table picks, for each listed time, the output nearest to it (here 0.04 us off), with the
 // metrics of cell_0.csv and the wall distance of walls.csv at the same output; an interrupted run
-// lists the times it has not reached. Meant to kill (not yet applied and watched): taking the first row after t instead of the nearest
-// (18 ms, 0.04 us before its row, -> the 20 ms row), and no "missing" check (40 ms -> the 30 ms row).
+// lists the times it has not reached. Kills: taking the first row after t instead of the nearest
+// (18 ms, 0.04 us before its row, -> the 20 ms row), and no "missing" check (40 ms -> the 30 ms row); both checked.
 TEST(Report, TableHasTheListedTimesAndTheirOutputs) {
   const fs::path run = synthetic_run("table");
   const report::Table t = report::time_point_table(run);

@@ -41,7 +41,7 @@ TEST(Csv, CellMetricsHeaderNamesEveryColumnWithItsUnit) {
 }
 
 // read_csv gives back the columns and the exact rows; a last row cut short (a killed writer) is
-// dropped. Meant to kill (not yet applied and watched): keeping short rows (3 rows read), and splitting the unit at the first '['.
+// dropped. Kills: keeping short rows (3 rows read), and splitting the unit at the first '[' (both checked).
 TEST(Csv, ReadCsvGivesBackColumnsAndRows) {
   const fs::path path = test::scratch_directory() / "read.csv";
   {

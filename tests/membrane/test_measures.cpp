@@ -255,8 +255,9 @@ TEST(Measures, XySectionOfATurnedEllipsoidHasItsAreaAndLongAxis) {
 }
 
 // The angle is in (-90, 90]: an ellipse turned by 90 degrees reads 90 (not -90), one turned by
-// 120 degrees reads -60; a plane that misses the cell gives 0, 0. Meant to kill (not yet applied and watched): dropping the
-// `angle <= -90` wrap and the rounding-noise guard on Ixy (a long axis along y reads -90).
+// 120 degrees reads -60; a plane that misses the cell gives 0, 0. Kills: dropping both the
+// `angle <= -90` wrap and the rounding-noise guard on Ixy (a long axis along y reads -90; checked; either
+// alone is caught by the other, so dropping one passes).
 TEST(Measures, XySectionAngleIsInItsRange) {
   const double a = 5e-6, b = 3e-6, c = 1e-6;
   const auto angle = [&](double theta) {
