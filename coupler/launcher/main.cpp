@@ -13,7 +13,11 @@
 // (README, "Running on several nodes").
 #include <CLI/CLI.hpp>
 
+#include <sys/stat.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <chrono>
 #include <cmath>
@@ -287,7 +291,7 @@ fs::path find_program(const std::string& name) {
 }
 
 int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string endpoint, double grace,
-        bool overwrite, const fs::path& spin_up_file) {
+        bool overwrite, const fs::path& spin_up_file, mode_t dir_mode) {
   if (!restart.empty()) {
     out = restart;
     scene_path = restart / "scene.toml";
@@ -300,13 +304,21 @@ int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string 
                   "choose another --out, add --overwrite to replace it, or resume it with --restart " + out.string());
     fs::remove_all(out);
   }
+  // The run directory is the user's alone unless --run-dir-mode says otherwise: the coupler's
+  // log in it holds the session id, and its ipc:// socket lives there (docs/protocol.md 8.1).
+  if (!fs::exists(out)) {
+    if (out.has_parent_path()) fs::create_directories(out.parent_path());
+    if (mkdir(out.c_str(), dir_mode) != 0 && errno != EEXIST)
+      throw Error("cannot create the run directory " + out.string() + ": " + std::strerror(errno),
+                  "check that its parent is writable, or choose another --out");
+    chmod(out.c_str(), dir_mode);  // the mode as given, whatever the umask
+  }
   // The numbers the run goes at, and a refusal before anything starts; a mask scene's segmented
   // section goes to DIR/geometry_mask.png.
   check(scene_path, restart.empty() ? out / "geometry_mask.png" : fs::path());
   const ConfigDocument doc = load_config_file(scene_path.string());
   ConfigNode root(doc.root, "");
   const coupler::CouplerScene cs = coupler::read_coupler_scene(root, scene_path.parent_path());
-  fs::create_directories(out);
   out = fs::canonical(out);
   if (restart.empty()) {
     // The run directory is self-contained: the scene and the files it reads, so that
@@ -399,6 +411,10 @@ int main(int argc, char** argv) {
   spin_cmd->add_option("--out", spin_out, "run directory")->required();
   bool overwrite = false;
   run_cmd->add_flag("--overwrite", overwrite, "replace an earlier run in the --out directory");
+  std::string run_dir_mode = "0700";
+  run_cmd->add_option("--run-dir-mode", run_dir_mode,
+                      "mode of a new run directory (octal; its logs hold the session id, so 0700 by default)")
+      ->capture_default_str();
   std::string table_run;
   auto* table_cmd = app.add_subcommand("table", "print and write the time-point table of a (finished or interrupted) run");
   table_cmd->add_option("run", table_run, "run directory")->required()->check(CLI::ExistingDirectory);
@@ -437,7 +453,16 @@ int main(int argc, char** argv) {
       std::cerr << "plexus run: give SCENE.toml and --out DIR, or --restart DIR\n";
       return 2;
     }
-    return run(scene, out, restart, endpoint, grace, overwrite, spin_up_file);
+    std::size_t used = 0;
+    unsigned long mode = 01000;
+    try {
+      mode = std::stoul(run_dir_mode, &used, 8);
+    } catch (const std::exception&) {
+    }
+    if (run_dir_mode.empty() || used != run_dir_mode.size() || mode > 0777 || !(mode & S_IRWXU))
+      throw Error("--run-dir-mode '" + run_dir_mode + "' is not an octal mode that lets you in",
+                  "give e.g. --run-dir-mode 0750 (the group may read the run) or 0700 (the default)");
+    return run(scene, out, restart, endpoint, grace, overwrite, spin_up_file, static_cast<mode_t>(mode));
   } catch (const Error& e) {
     std::cerr << "plexus: error: " << e.message() << "\n";
     return 1;

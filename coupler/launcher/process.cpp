@@ -4,9 +4,11 @@
 #include <poll.h>
 #include <signal.h>
 #include <sys/ioctl.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <cstring>
@@ -47,7 +49,9 @@ void relay(Child& c, bool flush_all) {
   }
   std::size_t start = 0, nl;
   while ((nl = c.pending.find('\n', start)) != std::string::npos) {
-    print_line(c.role, c.pending.substr(start, nl - start));
+    const std::string line = c.pending.substr(start, nl - start);
+    if (c.role == "coupler" && c.fault_line.empty() && !culprit_named_by(line).empty()) c.fault_line = line;
+    print_line(c.role, line);
     start = nl + 1;
   }
   c.pending.erase(0, start);
@@ -80,6 +84,13 @@ bool reap(Child& c) {
 
 }  // namespace
 
+std::string culprit_named_by(const std::string& line) {
+  const std::string prefix = "coupler: run aborted: ";
+  if (!line.starts_with(prefix)) return "";
+  std::string role = line.substr(prefix.size(), line.find_first_of(" ,:", prefix.size()) - prefix.size());
+  return role;
+}
+
 std::filesystem::path executable_dir() {
   return std::filesystem::canonical("/proc/self/exe").parent_path();
 }
@@ -111,7 +122,9 @@ Child spawn(const std::string& role, const std::vector<std::string>& argv, const
   c.role = role;
   c.pid = pid;
   c.output_fd = fds[0];
-  c.log_fd = open(log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  // Logs are the owner's: the coupler's holds the session id (docs/protocol.md 8.1).
+  c.log_fd = open(log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+  if (c.log_fd >= 0) fchmod(c.log_fd, 0600);  // also a log left by an earlier run
   c.running = true;
   return c;
 }
@@ -130,6 +143,8 @@ std::vector<std::string> supervise(std::vector<Child>& children, double grace_se
   bool stopping = false;
   clock::time_point deadline{};
   int signal_stage = 0;
+  std::string culprit;     // named by the coupler before the launcher signalled anyone
+  bool signalled = false;  // the launcher has sent a signal
   for (;;) {
     std::vector<pollfd> fds;
     for (auto& c : children)
@@ -139,6 +154,7 @@ std::vector<std::string> supervise(std::vector<Child>& children, double grace_se
     for (auto& c : children) {
       if (!c.running) continue;
       relay(c, false);
+      if (culprit.empty() && !signalled && !interrupted && !c.fault_line.empty()) culprit = culprit_named_by(c.fault_line);
       if (reap(c) && c.exit_code != 0) {
         std::cout << "plexus: " << c.role << " exited with status " << c.exit_code << "\n";
         // A death by a signal the launcher did not send (a kill, a crash) is a cause; the
@@ -154,7 +170,7 @@ std::vector<std::string> supervise(std::vector<Child>& children, double grace_se
       failed.insert(failed.begin() + static_cast<std::ptrdiff_t>(causes++), "launcher (interrupted)");
       for (auto& c : children)
         if (c.running) {
-          c.signalled = true;
+          c.signalled = signalled = true;
           kill(c.pid, SIGTERM);
         }
     }
@@ -165,7 +181,7 @@ std::vector<std::string> supervise(std::vector<Child>& children, double grace_se
         if (c.running && c.stopped) {
           std::cout << "plexus: " << c.role << " is stopped and cannot exit by itself, sending KILL\n";
           failed.insert(failed.begin() + static_cast<std::ptrdiff_t>(causes++), c.role + " (stopped)");
-          c.signalled = true;
+          c.signalled = signalled = true;
           kill(c.pid, SIGKILL);
         }
       deadline = clock::now() + std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(grace_seconds));
@@ -174,7 +190,7 @@ std::vector<std::string> supervise(std::vector<Child>& children, double grace_se
       for (auto& c : children)
         if (c.running) {
           std::cout << "plexus: " << c.role << " did not exit in time, sending " << (signal_stage ? "KILL" : "TERM") << "\n";
-          c.signalled = true;
+          c.signalled = signalled = true;
           kill(c.pid, signal_stage ? SIGKILL : SIGTERM);
         }
       ++signal_stage;
@@ -184,6 +200,16 @@ std::vector<std::string> supervise(std::vector<Child>& children, double grace_se
   for (auto& c : children) {
     close(c.output_fd);
     if (c.log_fd >= 0) close(c.log_fd);
+  }
+  // The process named by the first ERROR or ABORT is the cause, whoever exited first: an entry
+  // for that role ("membrane/0 (stopped)") moves to the front, or the role itself is put there.
+  if (!culprit.empty() && !failed.empty()) {
+    auto named = std::find_if(failed.begin(), failed.end(), [&](const std::string& f) {
+      return f == culprit || f.starts_with(culprit + " (");
+    });
+    std::string entry = named != failed.end() ? *named : culprit;
+    if (named != failed.end()) failed.erase(named);
+    failed.insert(failed.begin(), entry);
   }
   return failed;
 }

@@ -1,7 +1,13 @@
 // plexus-coupler: owns the time loop, the protocol, checkpoints and the run directory.
 //   plexus-coupler --scene SCENE.toml --out DIR --endpoint tcp://*:5555 [--restart] [--allow-plaintext]
+//                  [--run-dir-mode 0700]
 // Participants connect to the endpoint (plexus-fluid --connect ..., plexus-membrane --connect ...).
 #include <CLI/CLI.hpp>
+
+#include <sys/stat.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <deque>
 #include <fstream>
@@ -38,6 +44,10 @@ int main(int argc, char** argv) {
   app.add_flag("--restart", restart, "resume from the last checkpoint in the run directory");
   app.add_flag("--allow-plaintext", allow_plaintext,
                "bind a non-loopback tcp:// endpoint without CURVE (a private network only)");
+  std::string dir_mode = "0700";
+  app.add_option("--run-dir-mode", dir_mode,
+                 "mode of the run directory when the coupler creates it (its log holds the session id)")
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   std::unique_ptr<coupler::StepLoop> loop;
@@ -46,6 +56,25 @@ int main(int argc, char** argv) {
     ConfigNode root(doc.root, "");
     const fs::path scene_dir = fs::path(scene_path).parent_path();
     const coupler::CouplerScene scene = coupler::read_coupler_scene(root, scene_dir);
+    // The run directory is private unless asked otherwise: the session id in its logs lets a
+    // local user forge messages (docs/protocol.md 8.1).
+    if (!fs::exists(out)) {
+      if (out.find('/') != std::string::npos && fs::path(out).has_parent_path())
+        fs::create_directories(fs::path(out).parent_path());
+      std::size_t used = 0;
+      unsigned long parsed = 0;
+      try {
+        parsed = std::stoul(dir_mode, &used, 8);
+      } catch (const std::exception&) {
+      }
+      if (used != dir_mode.size() || dir_mode.empty() || parsed > 0777)
+        throw Error("--run-dir-mode '" + dir_mode + "' is not an octal mode", "give e.g. --run-dir-mode 0750");
+      const mode_t mode = static_cast<mode_t>(parsed);
+      if (mkdir(out.c_str(), mode) != 0 && errno != EEXIST)
+        throw Error("cannot create the run directory " + out + ": " + std::strerror(errno),
+                    "check that its parent exists and is writable");
+      chmod(out.c_str(), mode);  // the mode as given, whatever the umask
+    }
     io::prepare_output_directory(out);
     if (endpoint.empty()) endpoint = scene.endpoint.empty() ? coupler::local_endpoint(out) : scene.endpoint;
 
@@ -61,6 +90,7 @@ int main(int argc, char** argv) {
     settings.connect_timeout = std::chrono::milliseconds(static_cast<long>(scene.connect_timeout * 1000));
     settings.step_timeout = std::chrono::milliseconds(static_cast<long>(scene.step_timeout * 1000));
     settings.restart = restart;
+    settings.max_frame_bytes = scene.max_frame_bytes;
     // Attachment bytes must outlive the handshake: they are sent borrowed (a deque keeps them in place).
     std::deque<std::vector<char>> attachment_bytes;
     auto plan = [&](const std::string& role, const std::string& part) {
@@ -87,6 +117,7 @@ int main(int argc, char** argv) {
     options.liveness.heartbeat_timeout = 3 * options.liveness.heartbeat_interval;
     options.liveness.heartbeat_ttl = 3 * options.liveness.heartbeat_interval;
     options.allow_plaintext_network = allow_plaintext;
+    options.limits.max_frame_bytes = scene.max_frame_bytes;
     if (scene.curve) {
       transport::CurveServer curve;
       curve.keys.secret_key = transport::read_key_file(scene.server_key.string());
@@ -115,6 +146,12 @@ int main(int argc, char** argv) {
     } catch (const coupler::RunFault& f) {
       std::cerr << "coupler: run aborted: " << f.message() << "\n";
       loop->abort_all(f.origin(), f.what());
+      return 1;
+    } catch (const std::exception& e) {
+      // Anything else after the participants joined still ends the run for all of them.
+      const std::string what = dynamic_cast<const Error*>(&e) ? static_cast<const Error&>(e).message() : e.what();
+      std::cerr << "coupler: run aborted: coupler (an internal error): " << what << "\n";
+      loop->abort_all("coupler", what);
       return 1;
     }
   } catch (const Error& e) {

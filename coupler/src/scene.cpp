@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <functional>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -27,6 +28,21 @@ void interval(ConfigNode& node, double& seconds, std::int64_t& every) {
 }
 
 }  // namespace
+
+// "64 MiB" -> 67108864: a byte count with one of B, KiB, MiB, GiB, between 64 KiB and 4 GiB.
+static std::size_t parse_frame_size(ConfigNode& c, const std::string& text) {
+  std::istringstream in(text);
+  double value = 0;
+  std::string unit;
+  const std::map<std::string, double> units{{"B", 1.0}, {"KiB", 1024.0}, {"MiB", 1048576.0}, {"GiB", 1073741824.0}};
+  if (!(in >> value >> unit) || !units.count(unit) || !(in >> std::ws).eof())
+    c.fail("max_frame", "\"" + text + "\" is not a size in B, KiB, MiB or GiB", "give e.g. max_frame = \"256 MiB\"");
+  const double bytes = value * units.at(unit);
+  if (!(bytes >= 65536.0 && bytes <= 4294967296.0))
+    c.fail("max_frame", "\"" + text + "\" is outside 64 KiB to 4 GiB",
+           "give the longest frame a participant sends: 48 bytes a membrane node per array, e.g. \"256 MiB\"");
+  return static_cast<std::size_t>(bytes);
+}
 
 CouplerScene read_coupler_scene(ConfigNode& root, const std::filesystem::path& scene_dir) {
   CouplerScene s;
@@ -95,6 +111,7 @@ CouplerScene read_coupler_scene(ConfigNode& root, const std::filesystem::path& s
     c->require_range("step_timeout", s.step_timeout, 0.1, 86400, "give e.g. step_timeout = \"60 s\"");
     c->require_range("connect_timeout", s.connect_timeout, 0.1, 3600, "give e.g. connect_timeout = \"30 s\"");
     c->require_range("heartbeat", s.heartbeat, 0.01, 60, "give e.g. heartbeat = \"1 s\"");
+    if (c->has("max_frame")) s.max_frame_bytes = parse_frame_size(*c, c->string("max_frame"));
     s.curve = c->boolean_or("curve", false);
     if (s.curve) {
       s.server_key = scene_dir / c->string("server_key");

@@ -27,14 +27,219 @@ bool due(std::uint64_t n, double t, double dt, double interval, std::int64_t eve
   return false;
 }
 
+// The sender of an event: routing id, connection and address.
+struct Sender {
+  const std::string& id;
+  transport::Connection connection;
+  const std::string& address;
+};
+Sender sender_of(const transport::Event& event) {
+  return std::visit(
+      [](const auto& e) -> Sender {
+        if constexpr (std::is_same_v<std::decay_t<decltype(e)>, transport::PeerLost>)
+          return {e.peer, e.connection, e.address};
+        else
+          return {e.from, e.connection, e.address};
+      },
+      event);
+}
+
+// The text of a key of a participant's ERROR or ABORT, or a stand-in when it is missing: a
+// malformed ABORT still ends the run and tells everyone (docs/protocol.md 6).
+std::string text_or(const protocol::Message& m, std::string_view key, const std::string& missing) {
+  return m.map.text(key).value_or(missing);
+}
+
+// The bytes a queued message holds: its arrays and the values of its map.
+std::size_t held_bytes(const protocol::Message& m) {
+  std::size_t n = protocol::header_bytes;
+  for (const auto& f : m.fields) n += f.bytes().size();
+  for (const auto& [key, value] : m.map.entries()) {
+    n += key.size() + 16;
+    if (auto* t = std::get_if<std::string>(&value)) n += t->size();
+    if (auto* b = std::get_if<std::vector<std::byte>>(&value)) n += b->size();
+  }
+  return n;
+}
+
+// Replies and log lines about strangers (docs/protocol.md 4.1.1): per routing id at most this
+// many per second, and at most this many per second over all strangers.
+constexpr int told_per_stranger = 3, told_per_second = 10;
+constexpr std::size_t strangers_kept = 256;
+constexpr std::size_t control_bytes = 64 * 1024;  // a control message's allowance in a queue
+
 }  // namespace
 
 StepLoop::StepLoop(transport::Endpoint& endpoint, LoopSettings settings)
     : endpoint_(endpoint), settings_(std::move(settings)) {
+  if (settings_.session == 0)
+    throw Error("the coupler's session id is 0, which participants take for \"no session yet\"",
+                "give the transport's session id (transport::ZmqRouter::session(), never 0) in LoopSettings");
   for (const auto& p : settings_.participants) {
     if (p.role == "fluid") fluid_ = true;
     else membranes_.push_back(p.role);
   }
+}
+
+bool StepLoop::from_participant(const transport::Event& event) const {
+  const Sender s = sender_of(event);
+  const auto it = welcomed_.find(s.id);
+  // Connection 0: the transport does not know it (inproc://); the routing id decides alone.
+  return it != welcomed_.end() && (it->second == 0 || s.connection == 0 || it->second == s.connection);
+}
+
+bool StepLoop::may_tell_stranger(const std::string& from) {
+  const auto now = clock_type::now();
+  if (strangers_.size() >= strangers_kept && !strangers_.count(from)) strangers_.clear();
+  for (StrangerBudget* b : {&strangers_[from], &all_strangers_})
+    if (now - b->window >= std::chrono::seconds(1)) {
+      b->window = now;
+      b->told = 0;
+    }
+  StrangerBudget& mine = strangers_[from];
+  if (mine.told >= told_per_stranger || all_strangers_.told >= told_per_second) {
+    ++mine.dropped;
+    ++all_strangers_.dropped;
+    return false;
+  }
+  ++mine.told;
+  ++all_strangers_.told;
+  return true;
+}
+
+// Best effort: a stranger that does not read, or is gone, does not concern the run.
+void StepLoop::reply_to_stranger(const std::string& from, const std::string& address, const protocol::ErrorReport& r,
+                                 const std::string& what) {
+  if (!may_tell_stranger(from)) return;
+  std::string sent = "ERROR sent";
+  try {
+    endpoint_.send(from, protocol::make_error(r));
+  } catch (const std::exception&) {
+    sent = "no ERROR sent (it does not read or is gone)";
+  }
+  auto& dropped = strangers_[from].dropped;
+  std::cerr << "coupler: ignored " << what << " from " << transport::describe_peer(from, address)
+            << ", not a participant of this run: " << r.reason << "; " << sent
+            << (dropped ? " (" + std::to_string(dropped) + " more from it ignored unlogged)" : std::string()) << "\n";
+  dropped = 0;
+}
+
+void StepLoop::stranger(const transport::Event& event, const std::string& during) {
+  const Sender s = sender_of(event);
+  const std::string id = transport::printable_id(s.id);
+  // Why a routing id of the scene is not a participant here.
+  std::string why = "a connection that has not completed HELLO/WELCOME takes no part in the run (docs/protocol.md 4.1.1)";
+  if (welcomed_.count(s.id)) why = "the role '" + id + "' was welcomed on another connection";
+  if (const auto* lost = std::get_if<transport::PeerLost>(&event)) {
+    if (may_tell_stranger(s.id))
+      std::cerr << "coupler: " << (lost->cause.starts_with("authentication") ? "refused a connection" : "ignored")
+                << " " << during << ": " << lost->describe()
+                << (s.address.empty() ? std::string() : " (" + transport::printable_id(s.address) + ")")
+                << (lost->cause.starts_with("authentication") ? "" : ", not a participant of this run") << "\n";
+    return;
+  }
+  if (const auto* rejected = std::get_if<transport::Rejected>(&event)) {
+    protocol::ErrorReport r = protocol::report(rejected->error, transport::coupler_role, id);
+    reply_to_stranger(s.id, s.address, r, "a refused message (" + r.fault + ") " + during);
+    return;
+  }
+  const auto& received = std::get<transport::Received>(event);
+  const MessageType type = received.message.type();
+  const std::string type_name(protocol::name(type));
+  if (type == MessageType::error || type == MessageType::abort || type == MessageType::bye) {
+    if (may_tell_stranger(s.id))
+      std::cerr << "coupler: dropped " << type_name << " " << during << " from " << transport::describe_peer(s.id, s.address)
+                << ", not a participant of this run (" << why << ")\n";
+    return;
+  }
+  protocol::ErrorReport r{transport::coupler_role, id, "unexpected_type", type_name,
+                          type == MessageType::hello ? "no HELLO while the run is under way with all its participants"
+                                                     : "HELLO, then CONFIG after WELCOME",
+                          type_name, ""};
+  r.reason = "coupler refused " + type_name + " from '" + id + "' (unexpected_type): " + why;
+  reply_to_stranger(s.id, s.address, r, type_name + " " + during);
+}
+
+void StepLoop::admit(const transport::Received& received, std::map<std::string, const ParticipantPlan*>& waiting) {
+  const protocol::Message& m = received.message;
+  const std::string id = transport::printable_id(received.from);
+  auto refuse = [&](protocol::ErrorReport r) {
+    if (r.reason.empty())
+      r.reason = "coupler refused HELLO from '" + id + "' (" + r.fault + "): expected " + r.expected + ", got " + r.got;
+    if (waiting.count(received.from)) refused_[received.from] = r.reason;
+    reply_to_stranger(received.from, received.address, r, "HELLO");
+  };
+  protocol::Hello hello;
+  try {
+    hello = protocol::read_hello(m);
+  } catch (const protocol::DecodeError& e) {
+    return refuse(protocol::report(e, transport::coupler_role, id));
+  }
+  // The map's version must agree with the header's (docs/protocol.md 7): a HELLO whose header
+  // says 1.x and whose map says 2 comes from a confused or forged peer.
+  const auto major = m.map.integer("protocol_major");
+  if (!major || *major != protocol::version_major) {
+    const std::string expected = "protocol_major " + std::to_string(protocol::version_major) + " as in its header (" +
+                                 std::to_string(m.header.major) + "." + std::to_string(m.header.minor) +
+                                 "; this build speaks " + std::to_string(protocol::version_major) + "." +
+                                 std::to_string(protocol::version_minor) + ")";
+    return refuse({"coupler", id, major ? "major_mismatch" : "missing_key", "HELLO", expected,
+                   major ? "protocol_major " + std::to_string(*major) : "no integer key 'protocol_major'", ""});
+  }
+  auto it = waiting.find(received.from);
+  if (it == waiting.end() || hello.role != received.from) {
+    std::string roles;
+    for (const auto& p : settings_.participants) roles += (roles.empty() ? "" : ", ") + p.role;
+    const std::string role = transport::printable_id(hello.role);
+    std::string reason = welcomed_.count(received.from)
+                             ? "the role '" + id + "' has already joined this run"
+                             : hello.role != received.from
+                                   ? "its HELLO names the role '" + role + "' but its routing id is '" + id + "'"
+                                   : "this scene has no participant '" + role + "' (it needs " + roles + ")";
+    return refuse({"coupler", id, "unexpected_type", "HELLO", "one of the roles " + roles + " not yet joined",
+                   "role " + role, "coupler refused HELLO from '" + id + "': " + reason});
+  }
+  const bool streamed = std::ranges::find(hello.capabilities, protocol::streamed_steps) != hello.capabilities.end();
+  if (streamed) streamed_.insert(received.from);
+  protocol::Message welcome = protocol::make_welcome(
+      {settings_.session, it->second->config, "SI", streamed}, it->second->attachments);
+  if (restart_dir_) welcome.map.set_text("restart", *restart_dir_);
+  welcome.map.set_text("run_directory", settings_.run_directory.string());
+  send(received.from, welcome);
+  welcomed_[received.from] = received.connection;
+  refused_.erase(received.from);
+  std::cout << "coupler: " << hello.role << " joined (" << transport::printable_id(hello.software_version) << ")"
+            << (received.address.empty() ? std::string() : " from " + received.address) << "\n";
+  waiting.erase(it);
+}
+
+void StepLoop::queue_early(const std::string& from, protocol::Message m) {
+  auto& queue = early_[from];
+  auto& bytes = early_bytes_[from];
+  const std::size_t size = held_bytes(m);
+  const auto limit = early_limit_.find(from);
+  if (limit != early_limit_.end() &&
+      (queue.size() + 1 > limit->second.messages || bytes + size > limit->second.bytes)) {
+    const std::string expected = "at most " + std::to_string(limit->second.messages) + " messages and " +
+                                 std::to_string(limit->second.bytes) + " bytes ahead of the step (from the node "
+                                 "counts announced in CONFIG)";
+    const std::string got = std::to_string(queue.size() + 1) + " messages, " + std::to_string(bytes + size) +
+                            " bytes (the last " + std::string(protocol::name(m.type())) + " of step " +
+                            std::to_string(m.header.step) + ")";
+    protocol::ErrorReport r{"coupler", from, "oversized", std::string(protocol::name(m.type())), expected, got,
+                            "coupler refused " + std::string(protocol::name(m.type())) + " from " + from +
+                                " (oversized): expected " + expected + ", got " + got};
+    try {
+      endpoint_.send(from, protocol::make_error(r));
+    } catch (const std::exception&) {
+    }
+    throw RunFault(from, current_step_, "sent more than the coupler holds for it ahead of the step: expected " +
+                                            expected + ", got " + got,
+                   "the participant must wait for each STEP (or VELOCITIES) before it sends the next data "
+                   "(docs/protocol.md 3.5, 4.2)");
+  }
+  bytes += size;
+  queue.push_back(std::move(m));
 }
 
 // A participant gone between two messages (killed, its socket closed before the transport
@@ -55,6 +260,7 @@ protocol::Message StepLoop::wait_for(const std::string& from, MessageType type, 
   if (!queue.empty()) {
     protocol::Message m = std::move(queue.front());
     queue.erase(queue.begin());
+    early_bytes_[from] -= std::min(early_bytes_[from], held_bytes(m));
     if (!matches(m))
       throw RunFault(from, current_step_,
                      "sent " + std::string(protocol::name(m.type())) + " of step " + std::to_string(m.header.step) +
@@ -74,8 +280,15 @@ protocol::Message StepLoop::wait_for(const std::string& from, MessageType type, 
                      "coupling.step_timeout if its step is legitimately that slow");
     auto event = endpoint_.poll(std::min(left, std::chrono::milliseconds(200)));
     if (!event) continue;
+    if (!from_participant(*event)) {
+      stranger(*event, "during step " + std::to_string(current_step_));
+      continue;
+    }
     if (auto* lost = std::get_if<transport::PeerLost>(&*event))
-      throw RunFault(lost->peer, current_step_, lost->describe(), "see the log of " + lost->peer);
+      throw RunFault(lost->peer, current_step_, lost->describe(),
+                     "see the log of " + lost->peer + " (a frame longer than the coupler's limit of " +
+                         std::to_string(settings_.max_frame_bytes) + " bytes also ends its connection, "
+                         "docs/protocol.md 3.5)");
     if (auto* rejected = std::get_if<transport::Rejected>(&*event)) {
       send(rejected->from, protocol::make_error(rejected->error, transport::coupler_role, rejected->from));
       throw RunFault(rejected->from, current_step_, std::string("sent a message the coupler refused: ") +
@@ -83,23 +296,20 @@ protocol::Message StepLoop::wait_for(const std::string& from, MessageType type, 
     }
     auto& received = std::get<transport::Received>(*event);
     protocol::Message& m = received.message;
-    if (m.type() == MessageType::error) {
-      const auto e = protocol::read_error(m);
-      throw RunFault(received.from, current_step_, "refused a message: " + e.reason,
+    // The origin is the sender as the coupler knows it, never the message's `origin` (docs/protocol.md 6).
+    if (m.type() == MessageType::error)
+      throw RunFault(received.from, current_step_, "refused a message: " + text_or(m, "reason", "(its ERROR gives no reason)"),
                      "see the log of " + received.from);
-    }
-    if (m.type() == MessageType::abort) {
-      const auto a = protocol::read_abort(m);
-      throw RunFault(a.origin.empty() ? received.from : a.origin, current_step_, "aborted the run: " + a.reason,
+    if (m.type() == MessageType::abort)
+      throw RunFault(received.from, current_step_, "aborted the run: " + text_or(m, "reason", "(its ABORT gives no reason)"),
                      "see the log of " + received.from);
-    }
     if (m.type() == MessageType::bye)
       throw RunFault(received.from, current_step_, "said BYE before the end of the run", "see its log");
     if (m.type() == MessageType::hello)
       throw RunFault(received.from, current_step_, "sent HELLO again (restarted?) during the run",
                      "a participant cannot rejoin a running session; restart the run from a checkpoint");
     if (received.from != from) {
-      early_[received.from].push_back(std::move(m));
+      queue_early(received.from, std::move(m));
       continue;
     }
     summary_.wait_seconds += std::chrono::duration<double>(clock_type::now() - waited_from).count();
@@ -129,66 +339,69 @@ void StepLoop::handshake() {
     first_step_ = static_cast<std::uint64_t>(r.int64_attribute("step"));
     checkpoint_dt = r.float64_attribute("dt");
   }
+  restart_dir_ = restart_dir;
   std::map<std::string, protocol::ConfigAccepted> accepted;
   const auto deadline = clock_type::now() + settings_.connect_timeout;
   while (accepted.size() < settings_.participants.size()) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - clock_type::now());
     if (left.count() <= 0) {
-      std::string missing;
-      for (const auto& p : settings_.participants)
-        if (!accepted.count(p.role)) missing += (missing.empty() ? "" : ", ") + p.role;
-      throw RunFault(missing, 0, "did not complete the handshake within " + seconds_text(settings_.connect_timeout),
+      std::string missing, refusals;
+      for (const auto& p : settings_.participants) {
+        if (accepted.count(p.role)) continue;
+        missing += (missing.empty() ? "" : ", ") + p.role;
+        if (auto r = refused_.find(p.role); r != refused_.end()) refusals += "; its last HELLO: " + r->second;
+        else if (welcomed_.count(p.role)) refusals += "; " + p.role + " was welcomed but sent no CONFIG";
+      }
+      throw RunFault(missing, 0,
+                     "did not complete the handshake within " + seconds_text(settings_.connect_timeout) + refusals,
                      "start it with --connect <the coupler's endpoint>, check the endpoint and the network, or "
                      "raise coupling.connect_timeout");
     }
     auto event = endpoint_.poll(std::min(left, std::chrono::milliseconds(200)));
     if (!event) continue;
-    if (auto* lost = std::get_if<transport::PeerLost>(&*event)) {
-      if (lost->cause.find("authentication") != std::string::npos) {
-        std::cerr << "coupler: refused a connection: " << lost->describe() << "\n";
-        continue;  // an unknown CURVE key: the planned participant may still come
-      }
-      throw RunFault(lost->peer, 0, lost->describe(), "see the log of " + lost->peer);
+    // A connection becomes a participant by a HELLO the coupler accepts; until then nothing it
+    // does concerns the run (docs/protocol.md 4.1.1).
+    if (!from_participant(*event)) {
+      auto* received = std::get_if<transport::Received>(&*event);
+      if (received && received->message.type() == MessageType::hello) admit(*received, waiting);
+      else stranger(*event, "during the handshake");
+      continue;
     }
+    if (auto* lost = std::get_if<transport::PeerLost>(&*event))
+      throw RunFault(lost->peer, 0, lost->describe(), "see the log of " + lost->peer);
     if (auto* rejected = std::get_if<transport::Rejected>(&*event)) {
       send(rejected->from, protocol::make_error(rejected->error, transport::coupler_role, rejected->from));
-      throw RunFault(rejected->from, 0, std::string("its HELLO was refused: ") + rejected->error.what(),
+      throw RunFault(rejected->from, 0, std::string("sent a message the coupler refused: ") + rejected->error.what(),
                      rejected->error.fix());
     }
     auto& received = std::get<transport::Received>(*event);
     const protocol::Message& m = received.message;
-    if (m.type() == MessageType::hello) {
-      const protocol::Hello hello = protocol::read_hello(m);
-      auto it = waiting.find(received.from);
-      if (it == waiting.end() || hello.role != received.from) {
-        std::string roles;
-        for (const auto& p : settings_.participants) roles += (roles.empty() ? "" : ", ") + p.role;
-        send(received.from,
-             protocol::make_error({"coupler", received.from, "unexpected_type", "HELLO", "one of the roles " + roles,
-                                   "role " + hello.role, "this scene has no participant '" + hello.role + "'"}));
-        std::cerr << "coupler: refused a HELLO from '" << received.from << "' (the scene needs " << roles << ")\n";
-        continue;
-      }
-      const bool streamed = std::ranges::find(hello.capabilities, protocol::streamed_steps) != hello.capabilities.end();
-      if (streamed) streamed_.insert(received.from);
-      protocol::Message welcome = protocol::make_welcome(
-          {settings_.session, it->second->config, "SI", streamed}, it->second->attachments);
-      if (restart_dir) welcome.map.set_text("restart", *restart_dir);
-      welcome.map.set_text("run_directory", settings_.run_directory.string());
-      send(received.from, welcome);
-      std::cout << "coupler: " << hello.role << " joined (" << hello.software_version << ")\n";
-      waiting.erase(it);
-    } else if (m.type() == MessageType::config) {
+    if (m.type() == MessageType::config && !accepted.count(received.from)) {
       accepted[received.from] = protocol::read_config(m);
-      std::cout << "coupler: " << accepted[received.from].summary << "\n";
+      node_counts_[received.from] = accepted[received.from].node_count;
+      std::cout << "coupler: " << transport::printable_id(accepted[received.from].summary) << "\n";
     } else if (m.type() == MessageType::abort || m.type() == MessageType::error) {
-      const std::string reason =
-          m.type() == MessageType::abort ? protocol::read_abort(m).reason : protocol::read_error(m).reason;
+      // The origin is the sender (docs/protocol.md 6), whatever the message names.
+      const std::string reason = text_or(m, "reason", "(its " + std::string(protocol::name(m.type())) + " gives no reason)");
       throw RunFault(received.from, 0, "refused its configuration: " + reason, "fix the scene and run plexus check");
     } else {
-      throw RunFault(received.from, 0, "sent " + std::string(protocol::name(m.type())) + " during the handshake",
+      throw RunFault(received.from, 0, "sent " + std::string(protocol::name(m.type())) + " during the handshake" +
+                                           (m.type() == MessageType::config ? " a second time" : ""),
                      "a participant starts with HELLO and answers WELCOME with CONFIG (docs/protocol.md 4.1)");
     }
+  }
+  // Early-message limits (docs/protocol.md 3.5): a participant never has more than its data of
+  // two steps ahead of the coupler: a membrane its POSITIONS_FORCES (48 bytes a node), the fluid
+  // one VELOCITIES per membrane (24 bytes a node), each with a control message or two.
+  std::size_t membrane_nodes = 0;
+  for (const auto& m : membranes_) membrane_nodes += static_cast<std::size_t>(std::max<std::int64_t>(0, node_counts_[m]));
+  for (const auto& p : settings_.participants) {
+    const bool is_fluid = p.role == "fluid";
+    const std::size_t nodes =
+        is_fluid ? membrane_nodes : static_cast<std::size_t>(std::max<std::int64_t>(0, node_counts_[p.role]));
+    const std::size_t messages_per_step = is_fluid ? membranes_.size() + 1 : 2;
+    early_limit_[p.role] = {2 * messages_per_step + 2,
+                            2 * nodes * (is_fluid ? 24 : 48) + (2 * messages_per_step + 2) * control_bytes};
   }
   // The fluid's dt is the coupling step. A membrane-only scene is quasi-static: a step is one
   // load, and its "time" counts loads (dt = 1).
@@ -227,7 +440,13 @@ void StepLoop::step(std::uint64_t n, double t) {
   if (!fluid_steps_on_nodes) send("fluid", protocol::make_step(n, t, dt_));
   for (std::size_t i = 0; i < membranes_.size(); ++i) {
     const protocol::Message u = wait_for("fluid", MessageType::velocities, n);
-    const auto origin = protocol::read_node_data(u).origin;
+    std::string origin;
+    try {
+      origin = protocol::read_node_data(u).origin;
+    } catch (const protocol::DecodeError& e) {  // ERROR to the sender, then the run ends (docs/protocol.md 6)
+      send("fluid", protocol::make_error(e, transport::coupler_role, "fluid"));
+      throw RunFault("fluid", n, std::string("sent VELOCITIES the coupler refused: ") + e.what(), e.fix());
+    }
     if (origin != membranes_[i])
       throw RunFault("fluid", n, "sent VELOCITIES for '" + origin + "' where those of " + membranes_[i] + " were due",
                      "answer one VELOCITIES per POSITIONS_FORCES, in the order received");
@@ -341,6 +560,7 @@ LoopSummary StepLoop::run() {
   while (!open.empty() && clock_type::now() < deadline) {
     auto event = endpoint_.poll(std::chrono::milliseconds(100));
     if (!event) continue;
+    if (!from_participant(*event)) continue;  // a stranger's BYE or disconnect ends nothing
     if (auto* r = std::get_if<transport::Received>(&*event)) {
       if (r->message.type() == MessageType::bye) open.erase(r->from);
     } else if (auto* lost = std::get_if<transport::PeerLost>(&*event)) {

@@ -59,6 +59,8 @@ Participant::Participant(const std::string& endpoint, const std::string& role, O
     }
     protocol::expect(msg, protocol::MessageType::welcome);
     welcome_ = protocol::read_welcome(msg);
+    if (welcome_.session == 0)  // docs/protocol.md 5: session 0 would turn the session checks off
+      throw Error(role + ": the coupler's WELCOME carries session 0", "use a coupler that sends a non-zero session");
     if (auto r = msg.map.text("restart")) restart_ = *r;
     run_directory_ = msg.map.text("run_directory").value_or(".");
     started_ = std::chrono::steady_clock::now();

@@ -13,9 +13,12 @@ struct FakeNetwork::State {
   struct Delivery {
     std::string from;
     std::vector<std::vector<std::byte>> frames;  // empty: the peer `from` was lost
+    Connection connection = 0;
   };
   struct Box {
     bool alive = true;
+    Connection connection = 0;  // a number of its own per endpoint made
+
     std::deque<Delivery> inbox;
     std::map<std::string, protocol::Channel> channels;  // per peer
     std::map<std::string, std::uint64_t> last_step;     // per peer, of messages received
@@ -25,6 +28,7 @@ struct FakeNetwork::State {
   std::uint64_t session;
   protocol::Limits limits;
   std::map<std::string, Box> boxes;
+  Connection connections = 0;  // the last connection number given
 
   protocol::Channel& channel(const std::string& self, const std::string& peer) {
     return boxes[self].channels.try_emplace(peer, self == coupler_role ? session : 0).first->second;
@@ -42,7 +46,8 @@ class FakeEndpoint final : public Endpoint {
     std::lock_guard lock(state_->mutex);
     state_->boxes[role_].alive = false;
     for (auto& [role, box] : state_->boxes) {
-      if (box.alive && (role == coupler_role || role_ == coupler_role)) box.inbox.push_back({role_, {}});
+      if (box.alive && (role == coupler_role || role_ == coupler_role))
+        box.inbox.push_back({role_, {}, state_->boxes[role_].connection});
     }
     state_->arrived.notify_all();
   }
@@ -64,7 +69,7 @@ class FakeEndpoint final : public Endpoint {
     protocol::Header header = message.header;
     state_->channel(role_, to).stamp(header);
     const protocol::Frames encoded = protocol::encode({header, message.fields, message.map});
-    State::Delivery delivery{role_, {}};
+    State::Delivery delivery{role_, {}, state_->boxes[role_].connection};
     for (std::size_t i = 0; i < encoded.count(); ++i) {
       const auto f = encoded.frame(i);
       delivery.frames.emplace_back(f.begin(), f.end());
@@ -80,14 +85,19 @@ class FakeEndpoint final : public Endpoint {
     State::Delivery delivery = std::move(box.inbox.front());
     box.inbox.pop_front();
     if (delivery.frames.empty()) {
-      PeerLost lost{delivery.from, std::nullopt, "disconnected"};
+      PeerLost lost{delivery.from, std::nullopt, "disconnected", 0, {}};
       if (auto s = box.last_step.find(delivery.from); s != box.last_step.end()) lost.last_step = s->second;
+      lost.connection = delivery.connection;
+      // As over ZeroMQ: a new connection with that routing id starts a new conversation.
+      box.channels.erase(delivery.from);
+      box.last_step.erase(delivery.from);
       return lost;
     }
     std::vector<std::span<const std::byte>> frames(delivery.frames.begin(), delivery.frames.end());
     std::optional<std::uint64_t> step;
     Event event = detail::to_event(delivery.from, frames, state_->channel(role_, delivery.from), state_->limits, step);
     if (step) box.last_step[delivery.from] = *step;
+    std::visit([&](auto& e) { e.connection = delivery.connection; }, event);
     return event;
   }
 
@@ -114,13 +124,31 @@ std::unique_ptr<Endpoint> FakeNetwork::endpoint(const std::string& role) {
     throw plexus::Error("a fake endpoint for '" + role + "' already exists", "give every participant its own role");
   }
   box->second = State::Box{};
+  box->second.connection = ++state_->connections;
   return std::make_unique<FakeEndpoint>(state_, role);
 }
 
-void FakeNetwork::inject(const std::string& from, const std::string& to, std::vector<std::vector<std::byte>> frames) {
+void FakeNetwork::inject(const std::string& from, const std::string& to, std::vector<std::vector<std::byte>> frames,
+                         std::optional<Connection> connection) {
   std::lock_guard lock(state_->mutex);
-  state_->boxes[to].inbox.push_back({from, std::move(frames)});
+  if (!connection) {
+    auto sender = state_->boxes.find(from);
+    connection = sender != state_->boxes.end() && sender->second.alive ? sender->second.connection
+                                                                        : ++state_->connections;
+  }
+  state_->boxes[to].inbox.push_back({from, std::move(frames), *connection});
   state_->arrived.notify_all();
+}
+
+void FakeNetwork::inject_lost(const std::string& from, const std::string& to, Connection connection) {
+  std::lock_guard lock(state_->mutex);
+  state_->boxes[to].inbox.push_back({from, {}, connection});
+  state_->arrived.notify_all();
+}
+
+Connection FakeNetwork::new_connection() {
+  std::lock_guard lock(state_->mutex);
+  return ++state_->connections;
 }
 
 }  // namespace plexus::transport

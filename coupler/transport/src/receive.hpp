@@ -16,9 +16,9 @@ inline Event to_event(std::string from, std::span<const std::span<const std::byt
     protocol::Message message = protocol::decode(frames, limits, std::move(keep));
     channel.check(message.header);
     last_step = message.header.step;
-    return Received{std::move(from), std::move(message)};
+    return Received{std::move(from), std::move(message), 0, {}};
   } catch (const protocol::DecodeError& error) {
-    return Rejected{std::move(from), error};
+    return Rejected{std::move(from), error, 0, {}};
   }
 }
 

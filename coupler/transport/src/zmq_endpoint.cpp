@@ -149,6 +149,12 @@ bool is_local_endpoint(const std::string& endpoint) {
   return false;
 }
 
+std::string bind_address(const std::string& endpoint) {
+  const std::string localhost = "tcp://localhost:";
+  if (endpoint.starts_with(localhost)) return "tcp://127.0.0.1:" + endpoint.substr(localhost.size());
+  return endpoint;
+}
+
 // ---------------------------------------------------------------------------------------
 ZmqRouter::ZmqRouter(zmq::context_t& context, const std::string& endpoint, RouterOptions options)
     : options_(std::move(options)),
@@ -162,6 +168,8 @@ ZmqRouter::ZmqRouter(zmq::context_t& context, const std::string& endpoint, Route
   }
   apply(socket_, options_.liveness);
   socket_.set(zmq::sockopt::router_mandatory, true);
+  // No frame longer than the limit is ever held: ZeroMQ closes the connection instead.
+  socket_.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(options_.limits.max_frame_bytes));
   if (options_.curve) {
     zap_.emplace(context, zmq::socket_type::rep);
     zap_->set(zmq::sockopt::linger, 0);
@@ -176,7 +184,7 @@ ZmqRouter::ZmqRouter(zmq::context_t& context, const std::string& endpoint, Route
     socket_.set(zmq::sockopt::curve_secretkey, options_.curve->keys.secret_key);
   }
   try {
-    socket_.bind(endpoint);
+    socket_.bind(bind_address(endpoint));
   } catch (const zmq::error_t& e) {
     throw plexus::Error("cannot bind the coupler to " + endpoint + ": " + e.what(),
                         "choose a free port (or ':*' for any) in coupling.endpoint");
@@ -216,8 +224,14 @@ std::optional<Event> ZmqRouter::poll(milliseconds timeout) {
   while (true) {
     std::vector<zmq::pollitem_t> items = {{socket_.handle(), 0, ZMQ_POLLIN, 0}, {monitor_.handle(), 0, ZMQ_POLLIN, 0}};
     if (zap_) items.push_back({zap_->handle(), 0, ZMQ_POLLIN, 0});
+    if (!pending_.empty()) {
+      Event e = std::move(pending_.front());
+      pending_.pop_front();
+      return e;
+    }
     zmq::poll(items, remaining(deadline));
     if (zap_ && (items[2].revents & ZMQ_POLLIN)) answer_zap();
+    if (!pending_.empty()) continue;
     if (items[1].revents & ZMQ_POLLIN) {
       if (auto e = read_monitor()) return e;
     }
@@ -244,6 +258,13 @@ std::optional<Event> ZmqRouter::read_message() {
   Event event = detail::to_event(from, frames, channel, options_.limits, step,
                                  in_place_ ? shared_parts : nullptr);
   if (step) last_step_[from] = *step;
+  const char* address = zmq_msg_gets(parts[1].handle(), "Peer-Address");
+  std::visit(
+      [&](auto& e) {
+        e.connection = fd >= 0 ? static_cast<Connection>(fd) + 1 : 0;
+        if (address) e.address = address;
+      },
+      event);
   return event;
 }
 
@@ -252,7 +273,8 @@ std::optional<Event> ZmqRouter::read_monitor() {
   if (!event || event->event != ZMQ_EVENT_DISCONNECTED) return std::nullopt;
   const auto peer = peer_of_fd_.find(event->value);
   if (peer == peer_of_fd_.end()) return std::nullopt;  // never spoke: nothing was lost
-  PeerLost lost{peer->second, std::nullopt, "disconnected"};
+  PeerLost lost{peer->second, std::nullopt, "disconnected", 0, {}};
+  lost.connection = static_cast<Connection>(event->value) + 1;
   if (auto step = last_step_.find(lost.peer); step != last_step_.end()) lost.last_step = step->second;
   channels_.erase(lost.peer);
   last_step_.erase(lost.peer);
@@ -274,6 +296,25 @@ void ZmqRouter::answer_zap() {
     char key[41];
     zmq_z85_encode(key, static_cast<const std::uint8_t*>(request[6].data()), 32);
     for (const auto& k : options_.curve->allowed_clients) allowed = allowed || k == key;
+  }
+  if (!allowed) {
+    // Logged by the coupler (it comes out of poll() as PeerLost): which key, from where.
+    PeerLost refused;
+    refused.address = request[3].to_string();  // the client's IP address over tcp://, else empty
+    refused.peer = "an unauthenticated connection";
+    refused.cause = request[5].to_string() != "CURVE"
+                        ? "authentication refused: mechanism " + printable_id(request[5].to_string()) + ", not CURVE"
+                        : "authentication refused: CURVE public key " +
+                              (request.size() >= 7 && request[6].size() == 32
+                                   ? [&] {
+                                       char key[41];
+                                       zmq_z85_encode(key, static_cast<const std::uint8_t*>(request[6].data()), 32);
+                                       return std::string(key);
+                                     }()
+                                   : std::string("(malformed)")) +
+                              " from " + (refused.address.empty() ? std::string("an unknown address") : refused.address) +
+                              " is not on the coupler's allow-list";
+    pending_.push_back(std::move(refused));
   }
   const std::string status = allowed ? "200" : "400";
   const std::string text = allowed ? "OK" : "public key not on the coupler's allow-list";
@@ -357,17 +398,19 @@ std::optional<Event> ZmqDealer::poll(milliseconds timeout) {
 std::optional<Event> ZmqDealer::read_monitor() {
   const auto event = read_event(monitor_);
   if (!event) return std::nullopt;
-  if (event->event == ZMQ_EVENT_DISCONNECTED) return PeerLost{coupler_role, last_step_, "disconnected"};
+  if (event->event == ZMQ_EVENT_DISCONNECTED) return PeerLost{coupler_role, last_step_, "disconnected", 0, {}};
   if (auth_reported_) return std::nullopt;  // libzmq retries the handshake; report it once
   auth_reported_ = true;
   if (event->event == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH) {
     return PeerLost{coupler_role, last_step_,
                     "authentication refused (ZAP status " + std::to_string(event->value) +
-                        "): the coupler's allow-list lacks this participant's CURVE public key"};
+                        "): the coupler's allow-list lacks this participant's CURVE public key",
+                    0, {}};
   }
   return PeerLost{coupler_role, last_step_,
                   "handshake failed (protocol error " + std::to_string(event->value) +
-                      "): CURVE is enabled on one side only, or the coupler's public key is wrong"};
+                      "): CURVE is enabled on one side only, or the coupler's public key is wrong",
+                  0, {}};
 }
 
 bool ZmqDealer::wait_released(milliseconds timeout) { return wait_zero(borrowed_, timeout); }

@@ -10,6 +10,8 @@
 //   [coupling]    endpoint = "tcp://*:5555" (coupler binds; default ipc://<run dir>/coupler.sock)
 //                 connect = "tcp://head-node:5555" (what participants connect to; default = endpoint)
 //                 step_timeout = "60 s"; connect_timeout = "30 s"; heartbeat = "1 s"
+//                 max_frame = "1 GiB": the longest frame the coupler takes (B, KiB, MiB, GiB; docs/protocol.md
+//                 3.5); a peer that sends a longer one is disconnected by ZeroMQ before it is held
 //                 curve = true; server_key = "keys/coupler.key"; allowed_keys = ["keys/fluid.pub", ...]
 //                 fluid_key = "keys/fluid.key", membrane_key = "keys/membrane.key": the secret keys
 //                 `plexus run` gives the participants it starts on this machine
@@ -41,6 +43,7 @@ struct CouplerScene {
   std::string endpoint;  // empty: ipc in the run directory
   std::string connect;   // empty: same as endpoint
   double step_timeout = 60, connect_timeout = 30, heartbeat = 1;  // s
+  std::size_t max_frame_bytes = std::size_t{1} << 30;             // [coupling] max_frame
   bool curve = false;
   std::filesystem::path server_key;
   std::vector<std::filesystem::path> allowed_keys;

@@ -9,6 +9,13 @@
 // VELOCITIES(n) with POSITIONS_FORCES(n+1), so it gets STEP only for the loop's first step; the
 // fluid steps on the last forwarded POSITIONS_FORCES (then_step) and sends no STEP_DONE.
 // Transport-agnostic: the programs pass a ZeroMQ router, the tests the in-process fake.
+//
+// Strangers (docs/protocol.md 4.1.1): only a connection that was sent WELCOME is a participant,
+// and only on that connection (routing id and transport connection). Whatever else arrives - a
+// garbage frame, a HELLO of a role the scene lacks or has already welcomed, CONFIG before
+// WELCOME, ERROR, ABORT, BYE, a disconnect - is answered with a rate-limited ERROR or dropped,
+// logged with the sender's printable routing id and address, never queued, and never ends the
+// run. The origin of a participant's ERROR or ABORT is its role, never a field of the message.
 #pragma once
 #include <chrono>
 #include <cstdint>
@@ -59,6 +66,7 @@ struct LoopSettings {
   std::chrono::milliseconds connect_timeout{30000}, step_timeout{60000};
   std::chrono::milliseconds progress_interval{2000};
   bool restart = false;                       // resume from run_directory/checkpoints/latest
+  std::size_t max_frame_bytes = std::size_t{1} << 30;  // the transport's frame limit, for messages (3.5)
 };
 
 // What the loop did, for the run log and the tests.
@@ -71,8 +79,15 @@ struct LoopSummary {
   std::vector<std::uint64_t> output_steps, checkpoint_steps;
 };
 
+// How many messages, and how many bytes, a participant may have waiting ahead of the step the
+// coupler is in (docs/protocol.md 3.5): derived from the node counts announced in CONFIG.
+struct QueueLimit {
+  std::size_t messages = 0, bytes = 0;
+};
+
 class StepLoop {
  public:
+  // Throws plexus::Error for session 0: participants would take it for "no session yet".
   StepLoop(transport::Endpoint& endpoint, LoopSettings settings);
   // HELLO/WELCOME/CONFIG with every planned participant; throws RunFault.
   void handshake();
@@ -80,8 +95,21 @@ class StepLoop {
   LoopSummary run();
   // ABORT to every participant that is still connected (best effort, never throws).
   void abort_all(const std::string& origin, const std::string& reason);
+  // The early-message limit of each role, known after the handshake.
+  const std::map<std::string, QueueLimit>& queue_limits() const { return early_limit_; }
 
  private:
+  // The sender of an event; a participant only on the connection it was welcomed on.
+  bool from_participant(const transport::Event& event) const;
+  // A stranger's event: answered (rate-limited) or dropped, and logged; never throws.
+  void stranger(const transport::Event& event, const std::string& during);
+  // A HELLO from a connection that is not a participant yet: WELCOME or a refusal.
+  void admit(const transport::Received& hello, std::map<std::string, const ParticipantPlan*>& waiting);
+  // The rate limit of ERROR replies and log lines about strangers: true if this one may go.
+  bool may_tell_stranger(const std::string& from);
+  void reply_to_stranger(const std::string& from, const std::string& address, const protocol::ErrorReport& r,
+                         const std::string& what);
+  void queue_early(const std::string& from, protocol::Message m);
   protocol::Message wait_for(const std::string& from, protocol::MessageType type, std::uint64_t step);
   void send(const std::string& to, const protocol::Message& m);
   void output(std::uint64_t n, double t);
@@ -98,6 +126,19 @@ class StepLoop {
   double dt_ = 0;
   std::uint64_t first_step_ = 0, current_step_ = 0;
   std::map<std::string, std::vector<protocol::Message>> early_;  // arrived before they were waited for
+  std::map<std::string, std::size_t> early_bytes_;
+  std::map<std::string, QueueLimit> early_limit_;
+  std::map<std::string, std::int64_t> node_counts_;  // announced in CONFIG
+  std::map<std::string, transport::Connection> welcomed_;  // role -> the connection it was welcomed on
+  std::map<std::string, std::string> refused_;              // planned role -> why its last HELLO was refused
+  struct StrangerBudget {
+    std::chrono::steady_clock::time_point window{};
+    int told = 0;
+    std::size_t dropped = 0;
+  };
+  std::map<std::string, StrangerBudget> strangers_;  // per routing id, at most 256 kept
+  StrangerBudget all_strangers_;
+  std::optional<std::string> restart_dir_;             // the checkpoint directory sent in WELCOME
   std::set<std::string> streamed_;                     // roles driven with streamed steps
   std::map<std::string, protocol::Message> next_nodes_;  // POSITIONS_FORCES(n+1) of streamed membranes
   LoopSummary summary_;

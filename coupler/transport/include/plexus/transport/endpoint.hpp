@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <variant>
 
 #include "plexus/protocol/codec.hpp"
@@ -26,10 +27,18 @@ namespace plexus::transport {
 
 inline const std::string coupler_role = "coupler";
 
+// Which connection an event came over, where the transport knows it (the coupler's ZeroMQ
+// router: the source socket of the message, ZMQ_SRCFD, plus 1); 0 where it does not (inproc://,
+// a participant's single connection). A routing id names a role only on the connection it was
+// welcomed on (docs/protocol.md 2.1): the coupler compares both.
+using Connection = std::uint64_t;
+
 // A decoded message that passed the session and sequence checks.
 struct Received {
   std::string from;
   protocol::Message message;
+  Connection connection = 0;
+  std::string address;  // the peer's address where the transport knows it ("127.0.0.1"), else ""
 };
 
 // The connection to a peer is gone (closed, crashed, frozen past the heartbeat timeout,
@@ -38,6 +47,8 @@ struct PeerLost {
   std::string peer;
   std::optional<std::uint64_t> last_step;  // step of the last message received from it
   std::string cause;                       // "disconnected", "authentication refused (CURVE key not allowed)"
+  Connection connection = 0;
+  std::string address;
   // "peer lost: membrane/0 (last seen at step 12): disconnected"
   std::string describe() const;
 };
@@ -46,9 +57,19 @@ struct PeerLost {
 struct Rejected {
   std::string from;
   protocol::DecodeError error;
+  Connection connection = 0;
+  std::string address;
 };
 
 using Event = std::variant<Received, PeerLost, Rejected>;
+
+// A routing id as a log line can show it: printable ASCII as it is, every other byte as \xHH
+// (a ROUTER gives a peer without ZMQ_ROUTING_ID a binary id that starts with 0), at most
+// `max_bytes` bytes of the id followed by "..." (ids are up to 255 bytes).
+std::string printable_id(std::string_view routing_id, std::size_t max_bytes = 64);
+
+// Who sent something, for a log line: "'membrane/0'" or "'\x00k\x8bEg' (127.0.0.1)".
+std::string describe_peer(std::string_view routing_id, std::string_view address);
 
 class Endpoint {
  public:

@@ -4,6 +4,7 @@
 #pragma once
 #include <atomic>
 #include <chrono>
+#include <deque>
 #include <map>
 #include <memory>
 #include <optional>
@@ -49,12 +50,21 @@ void keep_message_buffers_mapped();
 // True for inproc://, ipc://, tcp://127.x.x.x, tcp://localhost and tcp://[::1].
 bool is_local_endpoint(const std::string& endpoint);
 
+// The address ZeroMQ can bind for `endpoint`: tcp://localhost:PORT becomes tcp://127.0.0.1:PORT
+// (ZeroMQ binds interfaces and addresses, not host names; docs/protocol.md 8 lists localhost as
+// local). Participants keep connecting to tcp://localhost:PORT, which ZeroMQ resolves.
+std::string bind_address(const std::string& endpoint);
+
 // Counts borrowed frames that ZeroMQ has not released yet.
 using ReleaseCounter = std::shared_ptr<std::atomic<std::size_t>>;
 
 // The coupler's socket. Binds `endpoint` ("tcp://127.0.0.1:*" picks a free port; see
 // endpoint()). With CURVE it binds the context's ZAP handler, answered inside poll(): only
-// one CURVE router per context.
+// one CURVE router per context; a refused key comes out of poll() as PeerLost naming the key
+// and the address (the connection never reaches the message loop).
+// ZMQ_MAXMSGSIZE is options.limits.max_frame_bytes: ZeroMQ drops a connection that sends a
+// longer frame before it is held in memory (docs/protocol.md 3.5).
+// Events carry the connection (ZMQ_SRCFD + 1) and the peer's address ("Peer-Address").
 class ZmqRouter final : public Endpoint {
  public:
   ZmqRouter(zmq::context_t& context, const std::string& endpoint, RouterOptions options = {});
@@ -71,6 +81,7 @@ class ZmqRouter final : public Endpoint {
   std::optional<Event> read_message();
   std::optional<Event> read_monitor();
   void answer_zap();
+  std::deque<Event> pending_;  // events found while answering ZAP, returned by the next poll()
 
   RouterOptions options_;
   std::uint64_t session_;
