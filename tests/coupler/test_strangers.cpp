@@ -240,10 +240,9 @@ TEST(Strangers, UndisturbedRunIsTheReference) {
 // Before any participant says HELLO: foreign bytes, a HELLO of a role the scene lacks, BYE,
 // ABORT and ERROR naming the fluid, CONFIG from a connection with routing id "fluid" that never
 // said HELLO (with the right session), CONFIG from the peer refused at HELLO, and disconnects.
-// The run is the undisturbed one. Watched failing: with `if (!from_participant(*event))` in
-// handshake() replaced by `if (false)` (the stranger's garbage ends the handshake with a
-// RunFault naming 'membrane/7'), and with the old `accepted[received.from] = ...` for any CONFIG
-// (the run starts before the real fluid's CONFIG: the journals differ).
+// The run is the undisturbed one. Watched failing (this session): with `if (!from_participant(*event))`
+// in handshake() replaced by `if (false)` (the old dispatch: the stranger's garbage ends the
+// handshake with a RunFault naming 'membrane/7').
 TEST(Strangers, BeforeTheHandshakeChangeNothing) {
   transport::FakeNetwork net(session);
   std::unique_ptr<transport::Endpoint> intruder;
@@ -273,9 +272,9 @@ TEST(Strangers, BeforeTheHandshakeChangeNothing) {
 // During the run: a stranger (a connection of its own) sends foreign bytes, HELLO of a role of the
 // scene, POSITIONS_FORCES of 100 000 nodes with the run's session, STEP_DONE, ABORT naming the
 // membrane, ERROR, BYE, then disconnects. The run is bit-identical to the undisturbed one, the
-// stranger got ERRORs (at most 3 in its second), and nothing of it was queued. Watched failing:
-// with `if (!from_participant(*event))` in wait_for() replaced by `if (false)` (the stranger's
-// garbage ends the run naming it).
+// stranger got ERRORs (at most 3 in its second), and nothing of it was queued. Watched failing
+// (this session): with `if (!from_participant(*event))` in wait_for() replaced by `if (false)`
+// (the stranger's garbage ends the run: "intruder at step 2: sent a message the coupler refused").
 TEST(Strangers, DuringTheRunChangeNothing) {
   transport::FakeNetwork net(session);
   auto intruder = net.endpoint("intruder");
@@ -305,7 +304,8 @@ TEST(Strangers, DuringTheRunChangeNothing) {
 }
 
 // A flood of foreign frames from one stranger is answered with at most 3 ERRORs a second.
-// Watched failing: with told_per_stranger = 1000 (60 ERRORs).
+// Watched failing (this session): with told_per_stranger = 1000 in step_loop.cpp (10 ERRORs,
+// the limit over all strangers).
 TEST(Strangers, RepliesAreRateLimited) {
   transport::FakeNetwork net(session);
   auto intruder = net.endpoint("intruder");
@@ -319,9 +319,9 @@ TEST(Strangers, RepliesAreRateLimited) {
 }
 
 // HELLO whose header says 1.1 and whose map says protocol_major 2 is refused with ERROR
-// major_mismatch naming both; the run goes on with the real participants. Watched failing: with
-// the protocol_major check in admit() removed (the intruder, whose role is not planned, gets
-// "unexpected_type" instead).
+// major_mismatch naming both; the run goes on with the real participants. Watched failing (this
+// session): with the protocol_major check in admit() made `if (false)` (the intruder, whose role
+// is not planned, gets "unexpected_type" instead).
 TEST(Strangers, HelloWhoseMapSaysAnotherMajorIsRefused) {
   transport::FakeNetwork net(session);
   auto intruder = net.endpoint("membrane/3");
@@ -339,8 +339,8 @@ TEST(Strangers, HelloWhoseMapSaysAnotherMajorIsRefused) {
 }
 
 // A participant's ABORT naming another origin ends the run naming the sender; everyone is told
-// the sender. Watched failing: with the old `a.origin.empty() ? received.from : a.origin` in
-// wait_for() (the fault names membrane/0).
+// the sender. Watched failing (this session): with the old `origin.empty() ? received.from :
+// origin` (the message's origin key) in wait_for() (the fault names membrane/0).
 TEST(Origin, AbortNamesTheSenderNotItsOriginKey) {
   transport::FakeNetwork net(session);
   const Outcome o = run("forged-origin", net, {Lie::abort_as_other, 1, {}}, {});
@@ -353,8 +353,8 @@ TEST(Origin, AbortNamesTheSenderNotItsOriginKey) {
 }
 
 // An ABORT or ERROR without keys still ends the run naming the sender, and the other participant
-// is told. Watched failing: with protocol::read_abort(m) / read_error(m) back in wait_for() (the
-// DecodeError escapes the loop; no RunFault, nobody told).
+// is told. Watched failing (this session): with protocol::read_abort(m).reason back in wait_for()
+// (the DecodeError escapes the loop: no RunFault, nobody told). read_error not applied separately.
 TEST(Origin, AbortOrErrorWithoutKeysStillTellsEveryone) {
   for (Lie lie : {Lie::bare_abort, Lie::bare_error}) {
     transport::FakeNetwork net(session);
@@ -371,9 +371,9 @@ TEST(Origin, AbortOrErrorWithoutKeysStillTellsEveryone) {
 
 // The early-message limits come from CONFIG's node counts: the membrane announced 2 nodes.
 // Ten POSITIONS_FORCES more than the step asks for end the run naming the membrane and the limit,
-// and so do two of 100 000 nodes. Watched failing: with queue_early() reduced to its last line
-// `queue.push_back(std::move(m))` (the run ends later on a sequence fault, "sent POSITIONS_FORCES
-// of step 1 where STEP_DONE of step 2 was due", not naming the limit).
+// and so do two of 100 000 nodes. Watched failing (this session): with the limit test in
+// queue_early() made `if (false && ...)` (everything is queued; the run ends later on a sequence
+// fault, "sent POSITIONS_FORCES of step 1 where STEP_DONE of step 2 was due", not naming the limit).
 TEST(Limits, EarlyMessagesBeyondTheAnnouncedNodesEndTheRun) {
   // The fluid takes 300 ms over step 1: the coupler waits for it while the membrane's extra
   // messages arrive, and holds them.
@@ -398,7 +398,7 @@ TEST(Limits, EarlyMessagesBeyondTheAnnouncedNodesEndTheRun) {
 }
 
 // A session of 0 would turn the participants' session checks off (docs/protocol.md 5).
-// Watched failing: with the check in the StepLoop constructor removed.
+// Watched failing (this session): with the check in the StepLoop constructor made `if (false)`.
 TEST(Session, ZeroIsRefused) {
   transport::FakeNetwork net(0);
   auto hub = net.endpoint(transport::coupler_role);
