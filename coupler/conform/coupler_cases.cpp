@@ -5,6 +5,8 @@
 #include <signal.h>
 
 #include <fstream>
+#include <sstream>
+#include <thread>
 
 #include "cases.hpp"
 #include "frame_cases.hpp"
@@ -22,12 +24,14 @@ constexpr std::uint64_t steps = 3;
 std::string endpoint_of(const Target& t) { return "ipc://" + (t.work / "coupler.sock").string(); }
 
 // The scene: the coupler reads only [time] and [coupling]; [fluid] makes it expect a fluid.
+// max_frame: the coupler refuses frames above 1 MiB (docs/protocol.md 3.5); a coupler that
+// does not know the key applies a limit of its own.
 Program start(const Target& t, const std::string& coupling = "") {
   std::ofstream(t.work / "scene.toml") << "[scene]\nname = \"conformance\"\n"
                                        << "[fluid]\nviscosity = \"1.2 mPa*s\"\n"
                                        << "[time]\nsteps = " << steps << "\n"
                                        << "[coupling]\nstep_timeout = \"5 s\"\nconnect_timeout = \"4 s\"\n"
-                                       << "heartbeat = \"1 s\"\n" << coupling;
+                                       << "heartbeat = \"1 s\"\nmax_frame = \"1 MiB\"\n" << coupling;
   return Program({t.program.string(), "--scene", (t.work / "scene.toml").string(), "--out", (t.work / "run").string(),
                   "--endpoint", endpoint_of(t)},
                  t.work / "program.log");
@@ -115,6 +119,109 @@ Case peer_lost(int sig) {
     lose_peer(fluid, sig, p, "the fluid mid-step", {"fluid", "step 0"});
     return true;
   };
+}
+
+
+// What the played fluid received, one line per message without the session (random per run):
+// type, step and the bits of t and dt, and the map's text values. Two runs of the scene that
+// were not disturbed give the same lines.
+std::string transcript_line(const protocol::Message& m) {
+  std::ostringstream line;
+  line << protocol::name(m.type()) << " step " << m.header.step << " t " << std::hexfloat << m.header.time << " dt "
+       << m.header.dt;
+  for (const auto& [key, value] : m.map.entries())
+    if (key != "run_directory" && key != "directory")
+      if (auto* text = std::get_if<std::string>(&value)) line << " " << key << "=" << *text;
+  return line.str();
+}
+
+// The played fluid's whole run, from HELLO to the coupler's exit; `during(n, session)` acts before
+// the fluid answers STEP n (a stranger's turn, who may know the session). Returns what the fluid
+// received.
+using During = std::function<void(std::uint64_t step, std::uint64_t session)>;
+std::vector<std::string> play_run(const Target& t, const During& during = {}) {
+  Setup s(t);
+  std::vector<std::string> got;
+  s.fluid.send(hello());
+  got.push_back(transcript_line(s.fluid.expect(MessageType::welcome, 15s, "after HELLO")));
+  s.fluid.send(config());
+  for (std::uint64_t n = 0; n < steps; ++n) {
+    const protocol::Message step = s.fluid.expect(MessageType::step, 10s, "for step " + std::to_string(n));
+    got.push_back(transcript_line(step));
+    if (during) during(n, s.fluid.session());
+    s.fluid.send(protocol::make_step_done(n + 1, static_cast<double>(n + 1) * dt));
+  }
+  got.push_back(transcript_line(s.fluid.expect(MessageType::bye, 10s, "after the last STEP_DONE")));
+  s.fluid.send(protocol::make_bye("done"));
+  expect_exit(s.coupler, true, 10s, "the end of a run with a stranger");
+  if (!std::filesystem::exists(t.work / "run" / "summary.txt")) throw Fail("no summary.txt after the run");
+  return got;
+}
+
+// The run of `play_run(t, during)` must be the undisturbed one, message for message.
+void expect_undisturbed(const Target& t, const During& during, const std::string& stranger) {
+  Target quiet = t;
+  quiet.work = t.work / "undisturbed";
+  std::filesystem::create_directories(quiet.work);
+  const auto reference = play_run(quiet);
+  const auto disturbed = play_run(t, during);
+  if (disturbed != reference) {
+    std::string diff;
+    for (std::size_t i = 0; i < std::max(reference.size(), disturbed.size()); ++i) {
+      const std::string a = i < reference.size() ? reference[i] : "(none)";
+      const std::string b = i < disturbed.size() ? disturbed[i] : "(none)";
+      if (a != b) diff += "; message " + std::to_string(i) + ": undisturbed '" + a + "', with " + stranger + " '" + b + "'";
+    }
+    throw Fail("the run with " + stranger + " differs from the undisturbed one" + diff);
+  }
+}
+
+// A socket of a stranger: a DEALER (routing id `id`) that never blocks and never waits for
+// anything; what it sends over a dropped connection is lost, as a stranger's should be.
+struct Stranger {
+  zmq::socket_t socket;
+  Stranger(zmq::context_t& ctx, const Target& t, const std::string& id) : socket(ctx, zmq::socket_type::dealer) {
+    socket.set(zmq::sockopt::routing_id, id);
+    socket.set(zmq::sockopt::linger, 0);
+    socket.set(zmq::sockopt::sndhwm, 100000);
+    socket.set(zmq::sockopt::reconnect_ivl, -1);  // once dropped, it stays away
+    socket.connect(endpoint_of(t));
+    std::this_thread::sleep_for(100ms);  // connected before it sends
+  }
+  // `m` with this session and sequence, as a stranger who read them in a log would send it.
+  void send(const protocol::Message& m, std::uint64_t session = 0, std::uint64_t sequence = 0) {
+    protocol::Message stamped = m;
+    stamped.header.session = session;
+    stamped.header.sequence = sequence;
+    const protocol::Frames f = protocol::encode(stamped);
+    std::vector<std::span<const std::byte>> frames;
+    for (std::size_t i = 0; i < f.count(); ++i) frames.push_back(f.frame(i));
+    send_raw(frames);
+  }
+  void send_raw(const std::vector<std::span<const std::byte>>& frames) {
+    for (std::size_t i = 0; i < frames.size(); ++i)
+      (void)socket.send(zmq::buffer(frames[i].data(), frames[i].size()),
+                        (i + 1 < frames.size() ? zmq::send_flags::sndmore : zmq::send_flags::none) |
+                            zmq::send_flags::dontwait);
+  }
+  // The ERRORs it was answered with so far.
+  std::size_t errors() {
+    std::size_t n = 0;
+    zmq::message_t part;
+    while (socket.recv(part, zmq::recv_flags::dontwait))
+      if (!part.more()) ++n;
+    return n;
+  }
+};
+
+// The coupler's peak resident memory (VmHWM), in bytes; 0 where /proc does not tell.
+std::size_t peak_memory(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string key;
+  std::size_t kb = 0;
+  while (in >> key)
+    if (key == "VmHWM:" && in >> kb) return kb * 1024;
+  return 0;
 }
 
 }  // namespace
@@ -210,6 +317,152 @@ std::vector<NamedCase> coupler_cases() {
          RawPeer f = RawPeer::dealer(ctx, endpoint_of(t), "fluid", transport::CurveClient{allowed, server.public_key});
          handshake(f);
          runs_to_end(f, p, "the end of the run with the allowed key");
+         return true;
+       }},
+  });
+  // docs/protocol.md 4.1.1: strangers. None of these may end, slow down or change the run.
+  append(cases, {
+      {"stranger-during-live-run",
+       [](const Target& t) {
+         zmq::context_t ctx;
+         std::unique_ptr<Stranger> s1, s2;
+         expect_undisturbed(
+             t,
+             [&](std::uint64_t n, std::uint64_t session) {
+               if (n != 1) return;
+               // It knows the session (it read a log) and speaks with routing ids of its own and
+               // one of the scene's roles it does not hold.
+               s1 = std::make_unique<Stranger>(ctx, t, "intruder");
+               s2 = std::make_unique<Stranger>(ctx, t, std::string("\x01\xff\x7f" "bin", 6));
+               const std::byte junk[] = {std::byte{'G'}, std::byte{'E'}, std::byte{'T'}, std::byte{0}};
+               s1->send_raw({std::span<const std::byte>(junk)});
+               s1->send(protocol::make_hello({"membrane/0", "intruder", {}}));
+               s1->send(protocol::make_hello({"fluid", "intruder", {}}), 0, 1);
+               s1->send(config(), session, 2);
+               s1->send(protocol::make_step_done(n + 1, static_cast<double>(n + 1) * dt), session, 3);
+               s2->send(protocol::make_abort({"fluid", "forged: the fluid diverged"}), session, 0);
+               s2->send(protocol::make_error({"fluid", "coupler", "bad_map", "STEP", "x", "y", "forged"}), session, 1);
+               s2->send(protocol::make_bye("forged"), session, 2);
+               std::this_thread::sleep_for(300ms);
+               s1.reset();  // and they leave
+               s2.reset();
+               std::this_thread::sleep_for(300ms);
+             },
+             "a stranger during the run");
+         return true;
+       }},
+      {"forged-abort-origin",
+       [](const Target& t) {
+         Setup s(t);
+         to_first_step(s.fluid);
+         s.fluid.send(protocol::make_abort({"membrane/0", "conformance: forged origin"}));
+         const protocol::Abort a = protocol::read_abort(s.fluid.expect(MessageType::abort, 10s, "after the fluid's ABORT"));
+         if (a.origin != "fluid")
+           throw Fail("the coupler's ABORT names '" + a.origin + "', the origin key of the message, not its sender fluid");
+         expect_exit(s.coupler, false, 10s, "an ABORT from the fluid naming another origin");
+         expect_output_names(s.coupler, {"fluid", "forged origin"});
+         if (s.coupler.output().find("membrane/0 at step") != std::string::npos)
+           throw Fail("the coupler blames membrane/0, named only in the ABORT's origin key");
+         return true;
+       }},
+      {"abort-missing-keys",
+       [](const Target& t) {
+         Setup s(t);
+         to_first_step(s.fluid);
+         protocol::Message bare;
+         bare.header.type = MessageType::abort;  // no origin, no reason
+         s.fluid.send(bare);
+         const protocol::Abort a = protocol::read_abort(s.fluid.expect(MessageType::abort, 10s, "after an ABORT without keys"));
+         if (a.origin != "fluid") throw Fail("the coupler's ABORT names '" + a.origin + "', not the sender fluid");
+         expect_exit(s.coupler, false, 10s, "an ABORT without keys");
+         expect_output_names(s.coupler, {"fluid"});
+         return true;
+       }},
+      {"config-without-welcome",
+       [](const Target& t) {
+         Setup s(t);
+         zmq::context_t ctx;
+         {
+           // A connection with routing id "fluid" that never said HELLO, with a guessed session,
+           // and one refused at HELLO that sends CONFIG anyway.
+           Stranger early(ctx, t, "fluid");
+           early.send(config(), 12345, 0);
+           Stranger refused(ctx, t, "membrane/5");
+           refused.send(protocol::make_hello({"membrane/5", "intruder", {}}));
+           refused.send(config(), 12345, 1);
+           std::this_thread::sleep_for(500ms);
+           if (auto status = s.coupler.wait(0ms)) throw Fail("the coupler exited (" + std::to_string(*status) + ")");
+           if (early.errors() == 0) throw Fail("CONFIG before WELCOME got no ERROR");
+         }
+         std::this_thread::sleep_for(300ms);  // the stranger "fluid" has left: the id is free
+         RawPeer fluid = RawPeer::dealer(ctx, endpoint_of(t), "fluid");
+         handshake(fluid);
+         runs_to_end(fluid, s.coupler, "the end of the run after strangers sent CONFIG");
+         return true;
+       }},
+      {"oversized-peer",
+       [](const Target& t) {
+         zmq::context_t ctx;
+         std::unique_ptr<Stranger> big;
+         pid_t coupler = 0;
+         std::size_t peak = 0;
+         std::vector<std::byte> frame(64u << 20, std::byte{0x5a});  // 64 MiB, 64 times the scene's max_frame
+         expect_undisturbed(
+             t,
+             [&](std::uint64_t n, std::uint64_t) {
+               if (n != 1) return;
+               coupler = 0;
+               for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
+                 std::ifstream cmd(entry.path() / "cmdline");
+                 std::string c((std::istreambuf_iterator<char>(cmd)), {});
+                 if (c.find((t.work / "run").string()) != std::string::npos && c.find("--scene") != std::string::npos)
+                   coupler = static_cast<pid_t>(std::stol(entry.path().filename().string()));
+               }
+               big = std::make_unique<Stranger>(ctx, t, "intruder");
+               protocol::Frames h = protocol::encode(protocol::make_step_done(2, 2 * dt));
+               big->send_raw({std::span<const std::byte>(h.header), std::span<const std::byte>(frame)});
+               std::this_thread::sleep_for(1000ms);
+               if (coupler) peak = peak_memory(coupler);
+               big.reset();
+             },
+             "a stranger sending 64 MiB frames");
+         if (peak > (48u << 20))
+           throw Fail("the coupler's peak memory rose to " + std::to_string(peak >> 20) +
+                      " MiB under 64 MiB frames from a stranger (max_frame = \"1 MiB\")");
+         return true;
+       }},
+      {"flooding-peer",
+       [](const Target& t) {
+         zmq::context_t ctx;
+         std::unique_ptr<Stranger> flood;
+         std::size_t answered = 0, peak = 0;
+         std::vector<double> nodes(3 * 20000, 1e-6);  // 2 x 480 kB a message, under max_frame
+         expect_undisturbed(
+             t,
+             [&](std::uint64_t n, std::uint64_t session) {
+               if (n != 1) return;
+               pid_t coupler = 0;
+               for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
+                 std::ifstream cmd(entry.path() / "cmdline");
+                 std::string c((std::istreambuf_iterator<char>(cmd)), {});
+                 if (c.find((t.work / "run").string()) != std::string::npos && c.find("--scene") != std::string::npos)
+                   coupler = static_cast<pid_t>(std::stol(entry.path().filename().string()));
+               }
+               flood = std::make_unique<Stranger>(ctx, t, "membrane/0");
+               // 200 valid POSITIONS_FORCES (190 MB) with a session read from a log.
+               for (std::uint64_t i = 0; i < 200; ++i)
+                 flood->send(protocol::make_positions_forces(n, static_cast<double>(n) * dt, dt, nodes, nodes), session, i);
+               std::this_thread::sleep_for(1500ms);
+               answered = flood->errors();
+               if (coupler) peak = peak_memory(coupler);
+               flood.reset();
+             },
+             "a stranger flooding it with POSITIONS_FORCES");
+         if (peak > (48u << 20))
+           throw Fail("the coupler's peak memory rose to " + std::to_string(peak >> 20) +
+                      " MiB under 190 MB of POSITIONS_FORCES from a stranger: it held them");
+         if (answered > 10) throw Fail("the coupler answered a flooding stranger " + std::to_string(answered) +
+                                       " times in 1.5 s: its ERRORs are not rate-limited");
          return true;
        }},
   });

@@ -5,3 +5,14 @@ if(TARGET plexus-coupler)
   plexus_test(test_strangers SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_strangers.cpp ${PROJECT_SOURCE_DIR}/coupler/src/step_loop.cpp
               LIBS plexus::coupler_scene plexus::transport plexus::io LABEL unit TIMEOUT 30)
 endif()
+
+# Coupler-side conformance cases of docs/conformance.md "Strangers and limits": a stranger during a
+# live run (the run message for message the undisturbed one), a forged ABORT origin, an ABORT
+# without keys, CONFIG without WELCOME, oversized and flooding strangers (bounded memory).
+if(TARGET plexus-conform AND TARGET plexus-coupler)
+  foreach(c IN ITEMS stranger-during-live-run forged-abort-origin abort-missing-keys config-without-welcome
+                     oversized-peer flooding-peer)
+    add_test(NAME conform_coupler_${c} COMMAND plexus-conform coupler --program $<TARGET_FILE:plexus-coupler> --case ${c})
+    set_tests_properties(conform_coupler_${c} PROPERTIES LABELS integration TIMEOUT 60 FAIL_REGULAR_EXPRESSION "FAIL ")
+  endforeach()
+endif()

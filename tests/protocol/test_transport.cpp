@@ -197,16 +197,24 @@ TEST(Curve, AllowedKeyConnectsUnknownKeyIsRefused) {
   ZmqDealer intruder(context, coupler.endpoint(), "membrane/1", dealer(CurveClient{stranger, server.public_key}));
   intruder.send(coupler_role, protocol::make_hello({"membrane/1", "x", {}}));
   std::optional<PeerLost> refused;
-  for (int i = 0; i < 100 && !refused; ++i) {
+  std::vector<PeerLost> logged;  // the coupler's side of the refusal (its ZAP handler)
+  for (int i = 0; i < 100 && (!refused || logged.empty()); ++i) {
     if (auto e = coupler.poll(20ms)) {
       ASSERT_TRUE(std::holds_alternative<PeerLost>(*e)) << "the coupler received a message from a refused key";
-      EXPECT_EQ(std::get<PeerLost>(*e).peer, "membrane/0");  // the allowed one, closed above
+      const PeerLost& lost = std::get<PeerLost>(*e);
+      if (lost.peer != "membrane/0") logged.push_back(lost);  // not the allowed one, closed above
     }
     if (auto e = intruder.poll(0ms)) refused = std::get<PeerLost>(*e);
   }
   ASSERT_TRUE(refused.has_value()) << "the refused participant was not told";
   EXPECT_NE(refused->cause.find("authentication refused"), std::string::npos) << refused->describe();
-  EXPECT_FALSE(coupler.poll(50ms).has_value());
+  // The coupler reports the refused key and where it came from, once (libzmq retries the handshake).
+  // Watched failing (this session): with the `if (!allowed)` block of ZmqRouter::answer_zap removed.
+  ASSERT_EQ(logged.size(), 1u);
+  EXPECT_NE(logged[0].cause.find("authentication refused: CURVE public key " + stranger.public_key), std::string::npos)
+      << logged[0].describe();
+  EXPECT_EQ(logged[0].address, "127.0.0.1");
+  for (int i = 0; i < 10; ++i) EXPECT_FALSE(coupler.poll(50ms).has_value());
 }
 
 TEST(Curve, KeyFilesRoundTripAndBadFilesAreRefused) {
@@ -224,4 +232,78 @@ TEST(Curve, KeyFilesRoundTripAndBadFilesAreRefused) {
   EXPECT_THROW(read_key_file(bad), plexus::Error);
   EXPECT_THROW(read_key_file((dir / "missing.key").string()), plexus::Error);
   std::filesystem::remove_all(dir);
+}
+
+// Routing ids in log lines: printable ASCII as it is, other bytes as \xHH, long ids cut.
+// Watched failing (this session): with printable_id() returning the id unchanged.
+TEST(Transport, RoutingIdsArePrintable) {
+  EXPECT_EQ(printable_id("membrane/0"), "membrane/0");
+  EXPECT_EQ(printable_id(std::string("\x00k\x8b" "Eg", 5)), "\\x00k\\x8bEg");
+  EXPECT_EQ(printable_id("a\\b\n"), "a\\x5cb\\x0a");
+  EXPECT_EQ(printable_id(std::string(300, 'x')), std::string(64, 'x') + "...");
+  EXPECT_EQ(describe_peer("fluid", "10.0.0.7"), "'fluid' (10.0.0.7)");
+}
+
+// docs/protocol.md 8 lists localhost as local: tcp://localhost:PORT binds (as 127.0.0.1) and
+// participants connect to it by that name. Watched failing (this session): with
+// socket_.bind(endpoint) instead of bind_address(endpoint) ("cannot bind ... No such device").
+TEST(Zmq, LocalhostCanBeBound) {
+  zmq::context_t context;
+  EXPECT_EQ(bind_address("tcp://localhost:5555"), "tcp://127.0.0.1:5555");
+  EXPECT_EQ(bind_address("tcp://10.1.2.3:5555"), "tcp://10.1.2.3:5555");
+  ZmqRouter coupler(context, "tcp://localhost:*", router(15));
+  const std::string bound = coupler.endpoint();
+  ASSERT_TRUE(bound.starts_with("tcp://127.0.0.1:")) << bound;
+  ZmqDealer membrane(context, "tcp://localhost:" + bound.substr(bound.rfind(':') + 1), "membrane/0");
+  exchange(coupler, membrane, 15);
+}
+
+// The coupler tells connections apart (ZMQ_SRCFD) and knows their address: two peers have two
+// connections, a peer's PeerLost carries the connection of its messages. Watched failing (this
+// session): with `e.connection = ...` in ZmqRouter::read_message removed (connection 0).
+TEST(Zmq, EventsNameTheConnectionAndTheAddress) {
+  zmq::context_t context;
+  ZmqRouter coupler(context, "tcp://127.0.0.1:*", router(16));
+  auto a = std::make_unique<ZmqDealer>(context, coupler.endpoint(), "membrane/0");
+  ZmqDealer b(context, coupler.endpoint(), "membrane/1");
+  a->send(coupler_role, protocol::make_hello({"membrane/0", "x", {}}));
+  const Received from_a = expect_received(next_event(coupler));
+  b.send(coupler_role, protocol::make_hello({"membrane/1", "x", {}}));
+  const Received from_b = expect_received(next_event(coupler));
+  EXPECT_NE(from_a.connection, 0u);
+  EXPECT_NE(from_b.connection, 0u);
+  EXPECT_NE(from_a.connection, from_b.connection);
+  EXPECT_EQ(from_a.address, "127.0.0.1");
+  a.reset();
+  const auto event = next_event(coupler);
+  ASSERT_TRUE(event && std::holds_alternative<PeerLost>(*event));
+  EXPECT_EQ(std::get<PeerLost>(*event).connection, from_a.connection);
+}
+
+// A frame above the limit is never held: ZeroMQ drops the connection (ZMQ_MAXMSGSIZE), which
+// the coupler sees as the peer lost, not as a message. Watched failing (this session): with the
+// maxmsgsize option not set (a Rejected `oversized` arrives: the 1 MiB frame was received whole).
+TEST(Zmq, FrameAboveTheLimitDropsTheConnection) {
+  zmq::context_t context;
+  RouterOptions options = router(17);
+  options.limits.max_frame_bytes = 64 * 1024;
+  ZmqRouter coupler(context, "tcp://127.0.0.1:*", options);
+  zmq::socket_t raw(context, zmq::socket_type::dealer);
+  raw.set(zmq::sockopt::routing_id, "membrane/0");
+  raw.set(zmq::sockopt::linger, 0);
+  raw.set(zmq::sockopt::reconnect_ivl, -1);  // stay away once dropped
+  raw.connect(coupler.endpoint());
+  ZmqDealer hello_sender(context, coupler.endpoint(), "membrane/1");
+  hello_sender.send(coupler_role, protocol::make_hello({"membrane/1", "x", {}}));
+  expect_received(next_event(coupler));
+  // A valid header, then 1 MiB of descriptors: the frame length alone exceeds the limit.
+  protocol::Frames hello = protocol::encode(protocol::make_hello({"membrane/0", "x", {}}));
+  raw.send(zmq::buffer(hello.header.data(), hello.header.size()), zmq::send_flags::sndmore);
+  hello.meta.resize(1 << 20);
+  raw.send(zmq::buffer(hello.meta.data(), hello.meta.size()), zmq::send_flags::none);
+  for (int i = 0; i < 20; ++i)
+    if (auto e = coupler.poll(50ms)) {
+      EXPECT_FALSE(std::holds_alternative<Received>(*e));
+      EXPECT_FALSE(std::holds_alternative<Rejected>(*e)) << std::get<Rejected>(*e).error.what();
+    }
 }

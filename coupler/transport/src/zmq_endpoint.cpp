@@ -170,6 +170,9 @@ ZmqRouter::ZmqRouter(zmq::context_t& context, const std::string& endpoint, Route
   socket_.set(zmq::sockopt::router_mandatory, true);
   // No frame longer than the limit is ever held: ZeroMQ closes the connection instead.
   socket_.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(options_.limits.max_frame_bytes));
+  // At most this many messages of one connection wait unread: a participant has a few in flight,
+  // a flooding stranger is held back by TCP instead of in the coupler's memory (docs/protocol.md 3.5).
+  socket_.set(zmq::sockopt::rcvhwm, 64);
   if (options_.curve) {
     zap_.emplace(context, zmq::socket_type::rep);
     zap_->set(zmq::sockopt::linger, 0);
@@ -314,7 +317,9 @@ void ZmqRouter::answer_zap() {
                                    : std::string("(malformed)")) +
                               " from " + (refused.address.empty() ? std::string("an unknown address") : refused.address) +
                               " is not on the coupler's allow-list";
-    pending_.push_back(std::move(refused));
+    // Once per key and address: libzmq retries the handshake of a refused client.
+    if (refused_reported_.size() > 1024) refused_reported_.clear();
+    if (refused_reported_.insert(refused.cause).second) pending_.push_back(std::move(refused));
   }
   const std::string status = allowed ? "200" : "400";
   const std::string text = allowed ? "OK" : "public key not on the coupler's allow-list";

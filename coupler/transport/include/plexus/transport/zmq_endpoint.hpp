@@ -8,6 +8,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 
 #include <zmq.hpp>
@@ -82,6 +83,7 @@ class ZmqRouter final : public Endpoint {
   std::optional<Event> read_monitor();
   void answer_zap();
   std::deque<Event> pending_;  // events found while answering ZAP, returned by the next poll()
+  std::set<std::string> refused_reported_;  // refused keys and addresses reported so far
 
   RouterOptions options_;
   std::uint64_t session_;
