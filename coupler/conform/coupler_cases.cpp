@@ -322,6 +322,8 @@ std::vector<NamedCase> coupler_cases() {
   });
   // docs/protocol.md 4.1.1: strangers. None of these may end, slow down or change the run.
   append(cases, {
+      // Watched failing (this session) against plexus-coupler with `if (!from_participant(*event))`
+      // in StepLoop::wait_for made `if (false)`: "got ABORT where STEP was due ... intruder at step 1".
       {"stranger-during-live-run",
        [](const Target& t) {
          zmq::context_t ctx;
@@ -351,6 +353,7 @@ std::vector<NamedCase> coupler_cases() {
              "a stranger during the run");
          return true;
        }},
+      // Watched failing (this session) with the ABORT's origin key as the fault's origin in wait_for.
       {"forged-abort-origin",
        [](const Target& t) {
          Setup s(t);
@@ -365,6 +368,8 @@ std::vector<NamedCase> coupler_cases() {
            throw Fail("the coupler blames membrane/0, named only in the ABORT's origin key");
          return true;
        }},
+      // Watched failing (this session) with protocol::read_abort(m).reason back in wait_for (the
+      // coupler's ABORT then names 'coupler').
       {"abort-missing-keys",
        [](const Target& t) {
          Setup s(t);
@@ -378,6 +383,8 @@ std::vector<NamedCase> coupler_cases() {
          expect_output_names(s.coupler, {"fluid"});
          return true;
        }},
+      // Watched failing (this session) with `if (!from_participant(*event))` in StepLoop::handshake
+      // made `if (false)` ("the coupler exited (1)").
       {"config-without-welcome",
        [](const Target& t) {
          Setup s(t);
@@ -400,6 +407,7 @@ std::vector<NamedCase> coupler_cases() {
          runs_to_end(fluid, s.coupler, "the end of the run after strangers sent CONFIG");
          return true;
        }},
+      // Watched failing (this session) without ZMQ_MAXMSGSIZE on the router (peak 76 MiB).
       {"oversized-peer",
        [](const Target& t) {
          zmq::context_t ctx;
@@ -431,6 +439,8 @@ std::vector<NamedCase> coupler_cases() {
                       " MiB under 64 MiB frames from a stranger (max_frame = \"1 MiB\")");
          return true;
        }},
+      // Watched failing (this session) with a stranger's messages queued in early_ in wait_for (peak
+      // 198 MiB).
       {"flooding-peer",
        [](const Target& t) {
          zmq::context_t ctx;
