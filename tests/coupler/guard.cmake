@@ -16,3 +16,8 @@ if(TARGET plexus-conform AND TARGET plexus-coupler)
     set_tests_properties(conform_coupler_${c} PROPERTIES LABELS integration TIMEOUT 60 FAIL_REGULAR_EXPRESSION "FAIL ")
   endforeach()
 endif()
+
+# The launcher's supervision: culprit and log modes (coupler/launcher/process.cpp).
+plexus_test(test_launcher SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_launcher.cpp ${PROJECT_SOURCE_DIR}/coupler/launcher/process.cpp
+            LIBS plexus::common LABEL unit TIMEOUT 30)
+target_include_directories(test_launcher PRIVATE ${PROJECT_SOURCE_DIR}/coupler/launcher)
