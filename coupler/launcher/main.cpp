@@ -306,7 +306,8 @@ int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string 
   }
   // The run directory is the user's alone unless --run-dir-mode says otherwise: the coupler's
   // log in it holds the session id, and its ipc:// socket lives there (docs/protocol.md 8.1).
-  if (!fs::exists(out)) {
+  const bool created = !fs::exists(out);
+  if (created) {
     if (out.has_parent_path()) fs::create_directories(out.parent_path());
     if (mkdir(out.c_str(), dir_mode) != 0 && errno != EEXIST)
       throw Error("cannot create the run directory " + out.string() + ": " + std::strerror(errno),
@@ -315,7 +316,13 @@ int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string 
   }
   // The numbers the run goes at, and a refusal before anything starts; a mask scene's segmented
   // section goes to DIR/geometry_mask.png.
-  check(scene_path, restart.empty() ? out / "geometry_mask.png" : fs::path());
+  try {
+    check(scene_path, restart.empty() ? out / "geometry_mask.png" : fs::path());
+  } catch (...) {
+    std::error_code ignored;
+    if (created) fs::remove(out, ignored);  // a refused scene leaves no run directory (if still empty)
+    throw;
+  }
   const ConfigDocument doc = load_config_file(scene_path.string());
   ConfigNode root(doc.root, "");
   const coupler::CouplerScene cs = coupler::read_coupler_scene(root, scene_path.parent_path());

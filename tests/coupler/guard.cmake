@@ -21,3 +21,10 @@ endif()
 plexus_test(test_launcher SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_launcher.cpp ${PROJECT_SOURCE_DIR}/coupler/launcher/process.cpp
             LIBS plexus::common LABEL unit TIMEOUT 30)
 target_include_directories(test_launcher PRIVATE ${PROJECT_SOURCE_DIR}/coupler/launcher)
+
+# Strangers against `plexus run` of real programs, and the modes of the run directory.
+if(TARGET plexus::transport)
+  plexus_test(test_faults_guard SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_faults_guard.cpp
+              LIBS plexus_coupled_test_support plexus::transport LABEL integration TIMEOUT 90)
+  add_dependencies(test_faults_guard plexus plexus-coupler plexus-fluid)
+endif()

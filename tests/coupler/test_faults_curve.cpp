@@ -59,6 +59,12 @@ TEST(CurveCoupledRun, AllowedFluidRunsUnknownKeyIsRefused) {
   ASSERT_EQ(run(fluid("fluid.key"), dir / "fluid.log", 30s), 0) << read_text(dir / "fluid.log");
   EXPECT_EQ(coupler.wait(20s), 0) << read_text(dir / "coupler.log");
   const std::string coupler_log = read_text(dir / "coupler.log");
+  // The coupler logs the refused key (its ZAP handler). Watched failing (this session): with the
+  // `if (!allowed)` block of ZmqRouter::answer_zap removed (no such line in coupler.log).
+  const std::string stranger_key = transport::read_key_file((dir / "stranger.key.pub").string());
+  EXPECT_NE(coupler_log.find("refused a connection"), std::string::npos) << coupler_log;
+  EXPECT_NE(coupler_log.find("authentication refused: CURVE public key " + stranger_key), std::string::npos)
+      << coupler_log;
   const auto joined = coupler_log.find("fluid joined");
   ASSERT_NE(joined, std::string::npos) << coupler_log;
   EXPECT_EQ(coupler_log.find("fluid joined", joined + 1), std::string::npos) << "only the allowed fluid joins\n"

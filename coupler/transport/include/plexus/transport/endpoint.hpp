@@ -30,7 +30,7 @@ inline const std::string coupler_role = "coupler";
 // Which connection an event came over, where the transport knows it (the coupler's ZeroMQ
 // router: the source socket of the message, ZMQ_SRCFD, plus 1); 0 where it does not (inproc://,
 // a participant's single connection). A routing id names a role only on the connection it was
-// welcomed on (docs/protocol.md 2.1): the coupler compares both.
+// welcomed on (docs/protocol.md 4.1.1): the coupler compares both.
 using Connection = std::uint64_t;
 
 // A decoded message that passed the session and sequence checks.
