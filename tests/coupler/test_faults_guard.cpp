@@ -13,6 +13,7 @@
 
 #include <zmq.hpp>
 
+#include "plexus/protocol/codec.hpp"
 #include "plexus/protocol/messages.hpp"
 #include "test_coupled_support.hpp"
 

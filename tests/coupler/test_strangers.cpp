@@ -15,6 +15,8 @@
 #include <sstream>
 #include <thread>
 
+#include "plexus/common/config.hpp"
+#include "plexus/coupler/scene.hpp"
 #include "plexus/coupler/step_loop.hpp"
 #include "plexus/protocol/codec.hpp"
 #include "plexus/transport/fake.hpp"
@@ -405,4 +407,29 @@ TEST(Session, ZeroIsRefused) {
   coupler::LoopSettings s;
   s.session = 0;
   EXPECT_THROW(coupler::StepLoop(*hub, s), Error);
+}
+
+// [coupling] max_frame (docs/protocol.md 3.5): a size with its unit, 64 KiB to 4 GiB, default 1 GiB.
+// Watched failing (this session): with `if (c->has("max_frame"))` in read_coupler_scene made
+// `if (false)` (the default stays; and the key is then refused as unknown).
+TEST(Limits, MaxFrameIsASizeWithItsUnit) {
+  auto frame_limit = [](const std::string& value) {
+    const ConfigDocument doc = load_config_string("[time]\nsteps = 1\n[coupling]\nmax_frame = \"" + value + "\"\n");
+    ConfigNode root(doc.root, "");
+    return coupler::read_coupler_scene(root, ".").max_frame_bytes;
+  };
+  EXPECT_EQ(frame_limit("256 MiB"), std::size_t{256} << 20);
+  EXPECT_EQ(frame_limit("1 GiB"), std::size_t{1} << 30);
+  EXPECT_EQ(frame_limit("65536 B"), std::size_t{65536});
+  const ConfigDocument none = load_config_string("[time]\nsteps = 1\n");
+  ConfigNode root(none.root, "");
+  EXPECT_EQ(coupler::read_coupler_scene(root, ".").max_frame_bytes, std::size_t{1} << 30);
+  for (const char* bad : {"1 GB", "12", "1 KiB", "8 GiB", "-1 MiB", "1 MiB extra"}) {
+    try {
+      frame_limit(bad);
+      ADD_FAILURE() << "max_frame = \"" << bad << "\" was accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("max_frame"), std::string::npos) << e.what();
+    }
+  }
 }
