@@ -387,7 +387,9 @@ std::vector<NamedCase> coupler_cases() {
       // made `if (false)` ("the coupler exited (1)").
       {"config-without-welcome",
        [](const Target& t) {
-         Setup s(t);
+         Program coupler = start(t);  // the played fluid connects only after the strangers left
+         for (int i = 0; i < 200 && !std::filesystem::exists(t.work / "coupler.sock"); ++i)
+           std::this_thread::sleep_for(50ms);  // bound: a stranger does not reconnect
          zmq::context_t ctx;
          {
            // A connection with routing id "fluid" that never said HELLO, with a guessed session,
@@ -398,13 +400,13 @@ std::vector<NamedCase> coupler_cases() {
            refused.send(protocol::make_hello({"membrane/5", "intruder", {}}));
            refused.send(config(), 12345, 1);
            std::this_thread::sleep_for(500ms);
-           if (auto status = s.coupler.wait(0ms)) throw Fail("the coupler exited (" + std::to_string(*status) + ")");
+           if (auto status = coupler.wait(0ms)) throw Fail("the coupler exited (" + std::to_string(*status) + ")");
            if (early.errors() == 0) throw Fail("CONFIG before WELCOME got no ERROR");
          }
          std::this_thread::sleep_for(300ms);  // the stranger "fluid" has left: the id is free
          RawPeer fluid = RawPeer::dealer(ctx, endpoint_of(t), "fluid");
          handshake(fluid);
-         runs_to_end(fluid, s.coupler, "the end of the run after strangers sent CONFIG");
+         runs_to_end(fluid, coupler, "the end of the run after strangers sent CONFIG");
          return true;
        }},
       // Watched failing (this session) without ZMQ_MAXMSGSIZE on the router (peak 76 MiB).

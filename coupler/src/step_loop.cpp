@@ -363,8 +363,15 @@ void StepLoop::handshake() {
     // does concerns the run (docs/protocol.md 4.1.1).
     if (!from_participant(*event)) {
       auto* received = std::get_if<transport::Received>(&*event);
-      if (received && received->message.type() == MessageType::hello) admit(*received, waiting);
-      else stranger(*event, "during the handshake");
+      if (received && received->message.type() == MessageType::hello) {
+        admit(*received, waiting);
+      } else {
+        // A planned role's refused first message (e.g. a HELLO of another major) is quoted if
+        // the handshake times out.
+        if (auto* r = std::get_if<transport::Rejected>(&*event); r && waiting.count(r->from))
+          refused_[r->from] = protocol::report(r->error, transport::coupler_role, r->from).reason;
+        stranger(*event, "during the handshake");
+      }
       continue;
     }
     if (auto* lost = std::get_if<transport::PeerLost>(&*event))

@@ -433,3 +433,45 @@ TEST(Limits, MaxFrameIsASizeWithItsUnit) {
     }
   }
 }
+
+// A planned participant whose HELLO is refused does not end the run at once (it could be a
+// stranger holding its routing id), but the connect timeout then quotes the refusal: a map that
+// says major 2 (refused by the coupler) or a header of protocol 2.0 (refused by the transport).
+// Watched failing (this session): with `if (waiting.count(received.from)) refused_[...] = ...`
+// removed from admit() (the map case: the fault says only "did not complete the handshake"), and
+// with the `refused_[r->from] = ...` line of handshake() removed (the header case).
+TEST(Strangers, TheTimeoutQuotesTheRefusedHelloOfAPlannedRole) {
+  for (const bool in_header : {false, true}) {
+    transport::FakeNetwork net(session);
+    auto hub = net.endpoint(transport::coupler_role);
+    auto fluid = net.endpoint("fluid");
+    protocol::Message hello = protocol::make_hello({"fluid", "a fluid of protocol 2", {}});
+    if (in_header) {
+      hello.header.major = 2;
+      hello.header.minor = 0;
+      net.inject("fluid", transport::coupler_role, frames_of(hello, 0, 0));
+    } else {
+      hello.map.set_integer("protocol_major", 2);
+      fluid->send(transport::coupler_role, hello);
+    }
+    coupler::LoopSettings s;
+    s.session = session;
+    s.participants = {{"fluid", "", {}}};
+    s.steps = 1;
+    s.run_directory = fs::temp_directory_path();
+    s.connect_timeout = 400ms;
+    coupler::StepLoop loop(*hub, s);
+    try {
+      loop.handshake();
+      ADD_FAILURE() << "the handshake completed";
+    } catch (const coupler::RunFault& e) {
+      EXPECT_EQ(e.origin(), "fluid");
+      const std::string what = e.what();
+      EXPECT_NE(what.find("its last HELLO: coupler refused "), std::string::npos) << what;
+      EXPECT_NE(what.find("(major_mismatch)"), std::string::npos) << what;
+      if (in_header) {
+        EXPECT_NE(what.find("protocol 2.0"), std::string::npos) << what;
+      }
+    }
+  }
+}
