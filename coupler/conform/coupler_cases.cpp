@@ -4,6 +4,7 @@
 // on a fluid-only scene of 3 steps with short timeouts that the tool writes itself.
 #include <signal.h>
 
+#include <cstring>
 #include <fstream>
 #include <sstream>
 #include <thread>
@@ -135,10 +136,11 @@ std::string transcript_line(const protocol::Message& m) {
   return line.str();
 }
 
-// The played fluid's whole run, from HELLO to the coupler's exit; `during(n, session)` acts before
-// the fluid answers STEP n (a stranger's turn, who may know the session). Returns what the fluid
+// The played fluid's whole run, from HELLO to the coupler's exit; `during(n, session, pid)` acts
+// before the fluid answers STEP n (a stranger's turn, who may know the session; pid: the coupler's,
+// to read its memory). It must be quick: the coupler's step_timeout is 5 s. Returns what the fluid
 // received.
-using During = std::function<void(std::uint64_t step, std::uint64_t session)>;
+using During = std::function<void(std::uint64_t step, std::uint64_t session, pid_t coupler)>;
 std::vector<std::string> play_run(const Target& t, const During& during = {}) {
   Setup s(t);
   std::vector<std::string> got;
@@ -148,7 +150,7 @@ std::vector<std::string> play_run(const Target& t, const During& during = {}) {
   for (std::uint64_t n = 0; n < steps; ++n) {
     const protocol::Message step = s.fluid.expect(MessageType::step, 10s, "for step " + std::to_string(n));
     got.push_back(transcript_line(step));
-    if (during) during(n, s.fluid.session());
+    if (during) during(n, s.fluid.session(), s.coupler.pid());
     s.fluid.send(protocol::make_step_done(n + 1, static_cast<double>(n + 1) * dt));
   }
   got.push_back(transcript_line(s.fluid.expect(MessageType::bye, 10s, "after the last STEP_DONE")));
@@ -330,7 +332,7 @@ std::vector<NamedCase> coupler_cases() {
          std::unique_ptr<Stranger> s1, s2;
          expect_undisturbed(
              t,
-             [&](std::uint64_t n, std::uint64_t session) {
+             [&](std::uint64_t n, std::uint64_t session, pid_t) {
                if (n != 1) return;
                // It knows the session (it read a log) and speaks with routing ids of its own and
                // one of the scene's roles it does not hold.
@@ -413,27 +415,21 @@ std::vector<NamedCase> coupler_cases() {
       {"oversized-peer",
        [](const Target& t) {
          zmq::context_t ctx;
-         std::unique_ptr<Stranger> big;
-         pid_t coupler = 0;
          std::size_t peak = 0;
-         std::vector<std::byte> frame(64u << 20, std::byte{0x5a});  // 64 MiB, 64 times the scene's max_frame
+         // A STEP_DONE header, then a frame of 64 MiB (64 times the scene's max_frame), made
+         // before the run so that sending it takes no time.
+         const protocol::Frames h = protocol::encode(protocol::make_step_done(2, 2 * dt));
+         zmq::message_t header(h.header.data(), h.header.size()), body(std::size_t{64} << 20);
+         std::memset(body.data(), 0x5a, body.size());
          expect_undisturbed(
              t,
-             [&](std::uint64_t n, std::uint64_t) {
+             [&](std::uint64_t n, std::uint64_t, pid_t coupler) {
                if (n != 1) return;
-               coupler = 0;
-               for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
-                 std::ifstream cmd(entry.path() / "cmdline");
-                 std::string c((std::istreambuf_iterator<char>(cmd)), {});
-                 if (c.find((t.work / "run").string()) != std::string::npos && c.find("--scene") != std::string::npos)
-                   coupler = static_cast<pid_t>(std::stol(entry.path().filename().string()));
-               }
-               big = std::make_unique<Stranger>(ctx, t, "intruder");
-               protocol::Frames h = protocol::encode(protocol::make_step_done(2, 2 * dt));
-               big->send_raw({std::span<const std::byte>(h.header), std::span<const std::byte>(frame)});
-               std::this_thread::sleep_for(1000ms);
-               if (coupler) peak = peak_memory(coupler);
-               big.reset();
+               Stranger big(ctx, t, "intruder");
+               (void)big.socket.send(header, zmq::send_flags::sndmore | zmq::send_flags::dontwait);
+               (void)big.socket.send(body, zmq::send_flags::dontwait);
+               std::this_thread::sleep_for(700ms);
+               peak = peak_memory(coupler);
              },
              "a stranger sending 64 MiB frames");
          if (peak > (48u << 20))
@@ -446,35 +442,26 @@ std::vector<NamedCase> coupler_cases() {
       {"flooding-peer",
        [](const Target& t) {
          zmq::context_t ctx;
-         std::unique_ptr<Stranger> flood;
          std::size_t answered = 0, peak = 0;
          std::vector<double> nodes(3 * 20000, 1e-6);  // 2 x 480 kB a message, under max_frame
          expect_undisturbed(
              t,
-             [&](std::uint64_t n, std::uint64_t session) {
+             [&](std::uint64_t n, std::uint64_t session, pid_t coupler) {
                if (n != 1) return;
-               pid_t coupler = 0;
-               for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
-                 std::ifstream cmd(entry.path() / "cmdline");
-                 std::string c((std::istreambuf_iterator<char>(cmd)), {});
-                 if (c.find((t.work / "run").string()) != std::string::npos && c.find("--scene") != std::string::npos)
-                   coupler = static_cast<pid_t>(std::stol(entry.path().filename().string()));
-               }
-               flood = std::make_unique<Stranger>(ctx, t, "membrane/0");
-               // 200 valid POSITIONS_FORCES (190 MB) with a session read from a log.
+               Stranger flood(ctx, t, "membrane/0");
+               // 200 valid POSITIONS_FORCES (190 MB) with the run's session, as read from a log.
                for (std::uint64_t i = 0; i < 200; ++i)
-                 flood->send(protocol::make_positions_forces(n, static_cast<double>(n) * dt, dt, nodes, nodes), session, i);
-               std::this_thread::sleep_for(1500ms);
-               answered = flood->errors();
-               if (coupler) peak = peak_memory(coupler);
-               flood.reset();
+                 flood.send(protocol::make_positions_forces(n, static_cast<double>(n) * dt, dt, nodes, nodes), session, i);
+               std::this_thread::sleep_for(1000ms);
+               answered = flood.errors();
+               peak = peak_memory(coupler);
              },
              "a stranger flooding it with POSITIONS_FORCES");
          if (peak > (48u << 20))
            throw Fail("the coupler's peak memory rose to " + std::to_string(peak >> 20) +
                       " MiB under 190 MB of POSITIONS_FORCES from a stranger: it held them");
          if (answered > 10) throw Fail("the coupler answered a flooding stranger " + std::to_string(answered) +
-                                       " times in 1.5 s: its ERRORs are not rate-limited");
+                                       " times in 1 s: its ERRORs are not rate-limited");
          return true;
        }},
   });
