@@ -28,3 +28,9 @@ if(TARGET plexus::transport)
               LIBS plexus_coupled_test_support plexus::transport LABEL integration TIMEOUT 90)
   add_dependencies(test_faults_guard plexus plexus-coupler plexus-fluid)
 endif()
+
+# The participant library refuses a WELCOME of session 0 (docs/protocol.md 5).
+if(TARGET plexus::participant)
+  plexus_test(test_session_zero SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_session_zero.cpp
+              LIBS plexus::participant LABEL unit TIMEOUT 30)
+endif()
