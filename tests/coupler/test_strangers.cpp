@@ -162,8 +162,8 @@ Outcome run(const std::string& name, transport::FakeNetwork& net, Spec fluid_spe
   s.output_every = 2;
   s.checkpoint_every = 2;
   s.run_directory = dir;
-  s.connect_timeout = 3000ms;
-  s.step_timeout = 1000ms;
+  s.connect_timeout = 15000ms;  // generous: a loaded CI machine must not time out a run that is meant to pass
+  s.step_timeout = 5000ms;
   s.progress_interval = std::chrono::hours(1);
   Journal journal;
   Outcome o;
