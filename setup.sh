@@ -14,7 +14,7 @@ shift || true
 BUILD_DIR=${PLEXUS_BUILD_DIR:-build}
 JOBS=${PLEXUS_JOBS:-$(nproc)}
 
-packages=(build-essential cmake pkg-config libeigen3-dev libzmq3-dev cppzmq-dev libhdf5-dev
+packages=(build-essential cmake pkg-config libeigen3-dev libzmq3-dev cppzmq-dev libsodium-dev libhdf5-dev
           libgtest-dev libgmock-dev libtomlplusplus-dev libcli11-dev libpng-dev
           python3 python3-zmq python3-numpy python3-h5py python3-matplotlib iproute2)
 missing=()

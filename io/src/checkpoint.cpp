@@ -210,6 +210,29 @@ T read_scalar_attribute(hid_t file, const fs::path& path, const std::string& nam
 
 }  // namespace
 
+bool CheckpointReader::has_attribute(const std::string& name) const {
+  h5::QuietErrors quiet;
+  return H5Aexists(*file_, name.c_str()) > 0;
+}
+
+std::vector<std::string> CheckpointReader::float64_datasets() const {
+  h5::QuietErrors quiet;
+  std::vector<std::string> names;
+  const auto visit = [](hid_t object, const char* name, const H5O_info_t* info, void* out) -> herr_t {
+    if (info->type != H5O_TYPE_DATASET) return 0;
+    const hid_t set = H5Dopen2(object, name, H5P_DEFAULT);
+    if (set < 0) return 0;
+    const hid_t type = H5Dget_type(set);
+    if (type >= 0 && matches(type, float64())) static_cast<std::vector<std::string>*>(out)->push_back(name);
+    if (type >= 0) H5Tclose(type);
+    H5Dclose(set);
+    return 0;
+  };
+  h5::check(H5Ovisit2(*file_, H5_INDEX_NAME, H5_ITER_INC, visit, &names, H5O_INFO_BASIC),
+            "checkpoint " + path_.string() + ": cannot list its datasets", "the file may be damaged");
+  return names;
+}
+
 std::vector<std::size_t> CheckpointReader::shape(const std::string& name) const {
   h5::QuietErrors quiet;
   return dataset_shape(open_dataset(*file_, path_, name));

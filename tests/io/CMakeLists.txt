@@ -7,6 +7,8 @@ target_compile_definitions(plexus_io_test_support PRIVATE PLEXUS_SOURCE_DIR="${P
 
 plexus_test(test_io_series SOURCES test_series.cpp LIBS plexus_io_test_support)
 plexus_test(test_io_checkpoint SOURCES test_checkpoint.cpp test_csv.cpp LIBS plexus_io_test_support)
+# Checkpoint manifests and the restart's verification: tampered checkpoints are refused (issue 12).
+plexus_test(test_io_manifest SOURCES test_manifest.cpp LIBS plexus_io_test_support TIMEOUT 30)
 plexus_test(test_io_paraview SOURCES test_paraview.cpp LIBS plexus_io_test_support LABEL long TIMEOUT 600)
 
 # scripts/plot_frames.py on a synthetic run directory it writes itself (docs/output.md, "Pictures");

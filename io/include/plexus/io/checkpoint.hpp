@@ -52,6 +52,10 @@ class CheckpointReader {
 
   bool contains(const std::string& name) const;
   std::vector<std::size_t> shape(const std::string& name) const;
+  // Whether the file has a scalar attribute of this name.
+  bool has_attribute(const std::string& name) const;
+  // The names of every dataset of element type float64 ("fluid/populations"), in file order.
+  std::vector<std::string> float64_datasets() const;
 
   // Each read checks that the dataset exists, has the element type asked for and exactly
   // `expected_shape`, and throws plexus::Error naming the file and the dataset otherwise.
