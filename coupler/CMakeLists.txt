@@ -21,7 +21,7 @@ set_target_properties(plexus PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PLEXUS_BIN_DI
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/coupler_main.cpp AND TARGET plexus::transport)
   add_executable(plexus-coupler src/coupler_main.cpp src/step_loop.cpp)
-  target_link_libraries(plexus-coupler PRIVATE plexus::coupler_scene plexus::transport plexus::io CLI11::CLI11 plexus::options)
+  target_link_libraries(plexus-coupler PRIVATE plexus::coupler_scene plexus::transport plexus::validate plexus::io CLI11::CLI11 plexus::options)
   set_target_properties(plexus-coupler PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PLEXUS_BIN_DIR})
 endif()
 

@@ -2,8 +2,12 @@
 //   PROGRAM --connect ipc://<work>/coupler.sock
 #include <signal.h>
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cmath>
 #include <fstream>
+#include <limits>
 
 #include "cases.hpp"
 #include "frame_cases.hpp"
@@ -189,6 +193,87 @@ Case peer_lost(int sig) {
   };
 }
 
+// A WELCOME the participant must refuse (docs/protocol.md 4.1, 4.3 "Names", 5): ERROR `fault`
+// whose reason names `words`, no CONFIG, and an exit non-zero within 10 s.
+void welcome_refused(const Target& t, const Welcome& w, const std::function<void(RawFrames&)>& mangle,
+                     const std::string& fault, const std::vector<std::string>& words) {
+  Setup s(t);
+  s.coupler.expect(MessageType::hello, 15s, "after start (HELLO)");
+  s.coupler.send(w.message(), mangle);
+  expect_error_naming(s.coupler, fault, words, 10s);
+  if (auto in = s.coupler.receive(500ms); in && in->message && in->message->type() == MessageType::config)
+    throw Fail("CONFIG followed the ERROR: the WELCOME was accepted");
+  expect_exit(s.program, false, 10s, "a WELCOME it refused");
+}
+
+// A number the participant must refuse where it enters (docs/protocol.md 6.1): how to send it,
+// and the words the ERROR's reason must hold (the field and its index).
+struct BadNumber {
+  std::string what;
+  std::function<void(RawPeer&, const Target&, double dt)> send;
+  std::string fault;
+  std::vector<std::string> words;
+};
+
+// A membrane's STEP 0 answered: its POSITIONS_FORCES, whose node count sizes the VELOCITIES.
+std::size_t membrane_nodes(RawPeer& c, double dt) {
+  c.send(protocol::make_step(0, 0, dt));
+  return protocol::read_node_data(c.expect(MessageType::positions_forces, 30s, "after STEP 0")).positions.size() / 3;
+}
+
+// VELOCITIES to a membrane: `nodes` nodes of zero velocity, value v at flat index 4 (node 1, y).
+BadNumber bad_velocities(std::string what, double v, double dt_factor = 1, double time = 0, long extra_nodes = 0,
+                         std::string fault = "bad_value", std::vector<std::string> words = {"velocities[4]"}) {
+  return {what,
+          [=](RawPeer& c, const Target&, double dt) {
+            const std::size_t n = membrane_nodes(c, dt);
+            std::vector<double> u(3 * static_cast<std::size_t>(static_cast<long>(n) + extra_nodes), 0.0);
+            if (u.size() > 4) u[4] = v;
+            c.send(protocol::make_velocities(0, time, dt * dt_factor, u, "membrane/0"));
+          },
+          fault, words};
+}
+
+// POSITIONS_FORCES to a fluid, forwarded from membrane/0: two nodes inside the domain's corner
+// region, forces of 1 pN, value `v` put into `field` at flat index 4.
+BadNumber bad_nodes(std::string what, std::string field, double v, double time = 0, long forces_extra = 0,
+                    std::string fault = "bad_value", std::vector<std::string> words = {}) {
+  if (words.empty()) words = {field + "[4]"};
+  return {what,
+          [=](RawPeer& c, const Target&, double dt) {
+            std::vector<double> x{2e-6, 2e-6, 2e-6, 3e-6, 2e-6, 2e-6};
+            std::vector<double> f(static_cast<std::size_t>(6 + 3 * forces_extra), 1e-12);
+            if (f.size() > 4) (field == "positions" ? x : f)[4] = v;
+            protocol::Message m = protocol::make_positions_forces(0, time, dt, x, x);
+            m.fields[1] = protocol::Field::borrow("forces", "N", 3, f);  // maybe of another length
+            c.send(protocol::forward_node_data(m, "membrane/0"));
+          },
+          fault, words};
+}
+
+BadNumber bad_step(std::string what, double dt_factor, double dt_offset = 0) {
+  return {what, [=](RawPeer& c, const Target&, double dt) { c.send(protocol::make_step(0, 0, dt * dt_factor + dt_offset)); },
+          "bad_value", {"dt"}};
+}
+
+// Each bad number in a fresh run: ERROR naming it, then the coupler's ABORT ends the program.
+Case refused_numbers(std::vector<BadNumber> fluid, std::vector<BadNumber> membrane) {
+  return [fluid, membrane](const Target& t) {
+    for (const BadNumber& b : t.role == "fluid" ? fluid : membrane) {
+      try {
+        Setup s(t);
+        const double dt = handshake(s.coupler, t);
+        b.send(s.coupler, t, dt);
+        expect_error_naming(s.coupler, b.fault, b.words, 10s);
+        abort_ends_it(s.coupler, s.program);
+      } catch (const Fail& f) {
+        throw Fail(b.what + ": " + f.what());
+      }
+    }
+    return true;
+  };
+}
+
 }  // namespace
 
 std::vector<NamedCase> participant_cases() {
@@ -287,6 +372,74 @@ std::vector<NamedCase> participant_cases() {
          bye(c, p);
          return true;
        }},
+  });
+  // Issue 12: names and numbers are checked where they enter (docs/protocol.md 4.1, 4.3, 5, 6.1).
+  const double nan = std::nan(""), inf = std::numeric_limits<double>::infinity();
+  append(cases, {
+      {"traversal-names",
+       [](const Target& t) {
+         const std::string escape = "plexus-conform-escape-" + std::to_string(::getpid()) + ".png";
+         const fs::path absolute = t.work / "absolute.png";
+         for (const std::string& name : {"../" + escape, "../../" + escape, absolute.string(), std::string("a//b.png")}) {
+           Welcome w = welcome_for(t);
+           w.image_name = name;
+           w.image = {'P', 'N', 'G'};
+           try {
+             welcome_refused(t, w, {}, "bad_value", {"attachment"});
+           } catch (const Fail& f) {
+             throw Fail("attachment '" + name + "': " + f.what());
+           }
+           for (const fs::path& p : {fs::temp_directory_path() / escape, absolute})
+             if (fs::exists(p)) throw Fail("the attachment '" + name + "' was written to " + p.string());
+         }
+         return true;
+       }},
+      {"unknown-section",
+       [](const Target& t) {
+         Welcome w = welcome_for(t);
+         w.config += "\n[fluid2]\nviscosity = \"1 mPa*s\"\n";
+         welcome_refused(t, w, {}, "bad_config", {"[fluid2]"});
+         return true;
+       }},
+      // The refusal carries session 0 (the participant adopted no session), which the played
+      // coupler's channel refuses in turn: either way it must be an ERROR wrong_session.
+      {"session-zero",
+       [](const Target& t) {
+         Setup s(t);
+         s.coupler.expect(MessageType::hello, 15s, "after start (HELLO)");
+         s.coupler.send(welcome_for(t).message(), [](RawFrames& f) { put_u64(f, session_at, 0); });
+         const auto in = s.coupler.receive(10s);
+         if (!in) throw Fail("no answer within 10 s to a WELCOME of session 0");
+         const bool error_wrong_session =
+             in->message ? in->message->type() == MessageType::error &&
+                               protocol::read_error(*in->message).fault == "wrong_session"
+                         : in->refusal.find("ERROR") != std::string::npos && in->refusal.find("got session 0") != std::string::npos;
+         if (!error_wrong_session)
+           throw Fail("a WELCOME of session 0 was answered with " +
+                      (in->message ? std::string(protocol::name(in->message->type())) : in->refusal) +
+                      ", not ERROR wrong_session");
+         expect_exit(s.program, false, 10s, "a WELCOME of session 0");
+         expect_output_names(s.program, {"session 0"});
+         return true;
+       }},
+      {"non-finite-data",
+       refused_numbers({bad_nodes("NaN force", "forces", nan), bad_nodes("infinite position", "positions", inf),
+                        bad_nodes("position 1e300 m", "positions", 1e300),
+                        bad_nodes("NaN time", "forces", 1e-12, nan, 0, "bad_value", {"time"}),
+                        bad_step("NaN dt", nan), bad_step("negative dt", -1), bad_step("zero dt", 0),
+                        bad_step("denormal dt", 0, 5e-324)},
+                       {bad_velocities("NaN velocity", nan), bad_velocities("infinite velocity", inf),
+                        bad_velocities("velocity 1e300 m/s", 1e300),
+                        bad_velocities("NaN dt", 0, nan, 0, 0, "bad_value", {"dt"}),
+                        bad_velocities("negative dt", 0, -1, 0, 0, "bad_value", {"dt"}),
+                        bad_velocities("zero dt", 0, 0, 0, 0, "bad_value", {"dt"}),
+                        bad_velocities("NaN time", 0, 1, nan, 0, "bad_value", {"time"})})},
+      {"short-node-array",
+       refused_numbers({bad_nodes("one force fewer than positions", "forces", 1e-12, 0, -1, "field_mismatch", {"forces"})},
+                       {bad_velocities("one velocity fewer than nodes", 0, 1, 0, -1, "field_mismatch", {"velocities"})})},
+      {"long-node-array",
+       refused_numbers({bad_nodes("one force more than positions", "forces", 1e-12, 0, 1, "field_mismatch", {"forces"})},
+                       {bad_velocities("one velocity more than nodes", 0, 1, 0, 1, "field_mismatch", {"velocities"})})},
   });
   return cases;
 }

@@ -233,4 +233,15 @@ void expect_error_fault(RawPeer& peer, const std::string& fault, milliseconds wi
   if (e.reason.empty()) throw Fail("ERROR has no reason");
 }
 
+protocol::ErrorReport expect_error_naming(RawPeer& peer, const std::string& fault, const std::vector<std::string>& words,
+                                          milliseconds within) {
+  const protocol::Message m = peer.expect(protocol::MessageType::error, within, "after the faulty message");
+  const protocol::ErrorReport e = protocol::read_error(m);
+  if (e.fault != fault)
+    throw Fail("ERROR names the fault '" + e.fault + "', expected '" + fault + "' (reason: " + e.reason + ")");
+  for (const auto& w : words)
+    if (e.reason.find(w) == std::string::npos) throw Fail("the ERROR's reason does not name '" + w + "': " + e.reason);
+  return e;
+}
+
 }  // namespace plexus::conform

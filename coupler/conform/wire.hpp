@@ -17,6 +17,7 @@
 #include <zmq.hpp>
 
 #include "plexus/protocol/codec.hpp"
+#include "plexus/protocol/messages.hpp"
 #include "plexus/transport/curve.hpp"
 
 namespace plexus::conform {
@@ -104,5 +105,8 @@ class ForkedPeer {
 void expect_exit(Program& p, bool zero, milliseconds within, const std::string& what);
 void expect_output_names(const Program& p, const std::vector<std::string>& words);
 void expect_error_fault(RawPeer& peer, const std::string& fault, milliseconds within);
+// The same, and its reason names every one of `words` (a field, an index, a section).
+protocol::ErrorReport expect_error_naming(RawPeer& peer, const std::string& fault, const std::vector<std::string>& words,
+                                          milliseconds within);
 
 }  // namespace plexus::conform

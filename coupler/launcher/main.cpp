@@ -30,6 +30,8 @@
 #include "plexus/fluid/scene.hpp"
 #include "plexus/fluid/spin_up.hpp"
 #include "plexus/io/checkpoint.hpp"
+#include "plexus/io/checksum.hpp"
+#include "plexus/io/manifest.hpp"
 #include "plexus/io/files.hpp"
 #include "plexus/membrane/dynamics.hpp"
 #include "plexus/membrane/measures.hpp"
@@ -306,6 +308,13 @@ int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string 
   const ConfigDocument doc = load_config_file(scene_path.string());
   ConfigNode root(doc.root, "");
   const coupler::CouplerScene cs = coupler::read_coupler_scene(root, scene_path.parent_path());
+  if (!restart.empty()) {  // names, checksums and steps verified before any process starts (docs/output.md)
+    std::vector<std::string> roles;
+    if (cs.has_fluid) roles.push_back("fluid");
+    if (cs.has_cells) roles.push_back("membrane/0");
+    const auto c = io::verify_checkpoint(restart, {io::sha256_file(scene_path), roles, cs.steps, cs.duration});
+    std::cout << "plexus: restarting from " << c.directory.string() << " (step " << c.step << ", verified)\n";
+  }
   fs::create_directories(out);
   out = fs::canonical(out);
   if (restart.empty()) {

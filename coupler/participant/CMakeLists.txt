@@ -3,5 +3,13 @@
 add_library(plexus_participant src/participant.cpp src/command_line.cpp)
 add_library(plexus::participant ALIAS plexus_participant)
 target_include_directories(plexus_participant PUBLIC include)
-target_link_libraries(plexus_participant PUBLIC plexus::transport PRIVATE CLI11::CLI11 plexus::options)
+target_link_libraries(plexus_participant PUBLIC plexus::transport PRIVATE plexus::io CLI11::CLI11 plexus::options)
 target_compile_definitions(plexus_participant PRIVATE PLEXUS_VERSION="${PROJECT_VERSION}")
+
+# Entry checks of the numbers and names the protocol carries (docs/protocol.md 6.1), shared by the
+# coupler (which forwards data) and every C++ participant (coupler/src/validate.cpp).
+add_library(plexus_validate STATIC ${CMAKE_CURRENT_SOURCE_DIR}/../src/validate.cpp)
+add_library(plexus::validate ALIAS plexus_validate)
+target_include_directories(plexus_validate PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/../include)
+target_link_libraries(plexus_validate PUBLIC plexus::transport plexus::common PRIVATE plexus::io plexus::options)
+target_link_libraries(plexus_participant PUBLIC plexus::validate)

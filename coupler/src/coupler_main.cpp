@@ -10,6 +10,7 @@
 
 #include "plexus/coupler/scene.hpp"
 #include "plexus/coupler/step_loop.hpp"
+#include "plexus/io/checksum.hpp"
 #include "plexus/io/files.hpp"
 #include "plexus/io/run_index.hpp"
 #include "plexus/transport/curve.hpp"
@@ -61,6 +62,7 @@ int main(int argc, char** argv) {
     settings.connect_timeout = std::chrono::milliseconds(static_cast<long>(scene.connect_timeout * 1000));
     settings.step_timeout = std::chrono::milliseconds(static_cast<long>(scene.step_timeout * 1000));
     settings.restart = restart;
+    settings.scene_sha256 = io::sha256_file(scene_path);
     // Attachment bytes must outlive the handshake: they are sent borrowed (a deque keeps them in place).
     std::deque<std::vector<char>> attachment_bytes;
     auto plan = [&](const std::string& role, const std::string& part) {

@@ -9,6 +9,7 @@
 
 #include "plexus/io/checkpoint.hpp"
 #include "plexus/io/files.hpp"
+#include "plexus/io/manifest.hpp"
 
 namespace plexus::coupler {
 
@@ -30,7 +31,7 @@ bool due(std::uint64_t n, double t, double dt, double interval, std::int64_t eve
 }  // namespace
 
 StepLoop::StepLoop(transport::Endpoint& endpoint, LoopSettings settings)
-    : endpoint_(endpoint), settings_(std::move(settings)) {
+    : endpoint_(endpoint), settings_(std::move(settings)), entry_(endpoint) {
   for (const auto& p : settings_.participants) {
     if (p.role == "fluid") fluid_ = true;
     else membranes_.push_back(p.role);
@@ -117,17 +118,17 @@ void StepLoop::handshake() {
   for (const auto& p : settings_.participants) waiting[p.role] = &p;
   std::optional<std::string> restart_dir;
   double checkpoint_dt = 0;
-  if (settings_.restart) {
-    const fs::path latest = settings_.run_directory / "checkpoints" / "latest";
-    std::ifstream in(latest);
-    std::string name;
-    if (!(in >> name))
-      throw RunFault("coupler", 0, "no checkpoint to restart from (" + latest.string() + " is missing)",
-                     "the run must have written a checkpoint ([checkpoint] interval in the scene)");
-    restart_dir = (settings_.run_directory / "checkpoints" / name).string();
-    io::CheckpointReader r(fs::path(*restart_dir) / "coupler.h5");
-    first_step_ = static_cast<std::uint64_t>(r.int64_attribute("step"));
-    checkpoint_dt = r.float64_attribute("dt");
+  if (settings_.restart) try {
+    // Names, checksums and steps verified (docs/output.md, "Checkpoints"); plexus run did it too.
+    std::vector<std::string> roles;
+    for (const auto& p : settings_.participants) roles.push_back(p.role);
+    const io::VerifiedCheckpoint c = io::verify_checkpoint(
+        settings_.run_directory, {settings_.scene_sha256, roles, settings_.steps, settings_.duration});
+    restart_dir = c.directory.string();
+    first_step_ = static_cast<std::uint64_t>(c.step);
+    checkpoint_dt = c.dt;
+  } catch (const Error& e) {
+    throw RunFault("coupler", 0, "cannot restart: " + std::string(e.what()), e.fix());
   }
   std::map<std::string, protocol::ConfigAccepted> accepted;
   const auto deadline = clock_type::now() + settings_.connect_timeout;
@@ -180,6 +181,7 @@ void StepLoop::handshake() {
       waiting.erase(it);
     } else if (m.type() == MessageType::config) {
       accepted[received.from] = protocol::read_config(m);
+      entry_.config(received.from, accepted[received.from]);
       std::cout << "coupler: " << accepted[received.from].summary << "\n";
     } else if (m.type() == MessageType::abort || m.type() == MessageType::error) {
       const std::string reason =
@@ -221,9 +223,11 @@ void StepLoop::step(std::uint64_t n, double t) {
   // 2. fluid: spread, collide and stream, interpolate. A streamed fluid steps on the last
   // POSITIONS_FORCES (then_step) and its last VELOCITIES ends its step.
   const bool fluid_steps_on_nodes = streamed_.count("fluid") && !membranes_.empty();
-  for (std::size_t i = 0; i < membranes_.size(); ++i)
+  for (std::size_t i = 0; i < membranes_.size(); ++i) {
+    entry_.node_data(membranes_[i], nodes[i], membranes_[i], t);
     send("fluid", protocol::forward_node_data(nodes[i], membranes_[i],
                                               fluid_steps_on_nodes && i + 1 == membranes_.size()));
+  }
   if (!fluid_steps_on_nodes) send("fluid", protocol::make_step(n, t, dt_));
   for (std::size_t i = 0; i < membranes_.size(); ++i) {
     const protocol::Message u = wait_for("fluid", MessageType::velocities, n);
@@ -231,6 +235,7 @@ void StepLoop::step(std::uint64_t n, double t) {
     if (origin != membranes_[i])
       throw RunFault("fluid", n, "sent VELOCITIES for '" + origin + "' where those of " + membranes_[i] + " were due",
                      "answer one VELOCITIES per POSITIONS_FORCES, in the order received");
+    entry_.node_data("fluid", u, membranes_[i], t);
     // 3. membranes: X_{n+1} = X_n + u dt
     send(membranes_[i], protocol::forward_node_data(u, membranes_[i]));
     if (fluid_steps_on_nodes && i + 1 == membranes_.size()) report("fluid", u);
@@ -259,19 +264,24 @@ void StepLoop::output(std::uint64_t n, double t) {
 }
 
 void StepLoop::checkpoint(std::uint64_t n, double t) {
-  char name[32];
-  std::snprintf(name, sizeof name, "step_%010llu", static_cast<unsigned long long>(n));
+  const std::string name = io::checkpoint_directory_name(n);
   const fs::path dir = settings_.run_directory / "checkpoints" / name;
   fs::create_directories(dir);
   for (const auto& p : settings_.participants) send(p.role, protocol::make_checkpoint(n, t, dir.string()));
-  for (const auto& p : settings_.participants) wait_for(p.role, MessageType::checkpoint_done, n);
+  io::CheckpointManifest manifest{static_cast<std::int64_t>(n), t, dt_, settings_.scene_sha256,
+                                  {{"coupler", "coupler.h5", ""}}};
+  for (const auto& p : settings_.participants)
+    for (const auto& file : entry_.checkpoint_files(p.role, wait_for(p.role, MessageType::checkpoint_done, n)))
+      manifest.files.push_back({p.role, file, ""});
   io::CheckpointWriter w(dir / "coupler.h5");
   w.set_attribute("step", static_cast<std::int64_t>(n));
   w.set_attribute("time", t);
   w.set_attribute("dt", dt_);
   w.commit();
-  // The checkpoint counts once every part is on disk: only then does "latest" point to it.
-  io::write_file_atomically(settings_.run_directory / "checkpoints" / "latest", std::string(name) + "\n");
+  // The checkpoint counts once every part is on disk and the manifest, written last, holds their
+  // SHA-256: only then does "latest" point to it.
+  io::write_checkpoint_manifest(dir, manifest);
+  io::write_file_atomically(settings_.run_directory / "checkpoints" / "latest", name + "\n");
   summary_.checkpoint_steps.push_back(n);
 }
 

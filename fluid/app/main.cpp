@@ -7,11 +7,13 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <iostream>
 #include <limits>
 #include <map>
 #include <optional>
 
+#include "plexus/coupler/validate.hpp"
 #include "plexus/fluid/contact.hpp"
 #include "plexus/fluid/ibm.hpp"
 #include "plexus/fluid/mask.hpp"
@@ -90,8 +92,16 @@ class FluidParticipant {
 
  private:
   // POSITIONS_FORCES: X [m] -> lattice coordinates, F [N] -> lattice forces, spread (eq. 15).
+  // A malformed one, or one with a number refused at entry, is answered with ERROR and not used
+  // (docs/protocol.md 6, 6.1); the coupler then ends the run.
   void spread(const protocol::Message& msg) {
-    const auto nodes = protocol::read_node_data(msg);
+    protocol::NodeData nodes;
+    try {
+      nodes = protocol::read_node_data(msg);
+    } catch (const protocol::DecodeError& e) {
+      return link_.refuse(e);
+    }
+    if (auto bad = refused_nodes(msg, nodes)) return link_.refuse(*bad);
     Points& p = points_[nodes.origin];
     const std::size_t n = nodes.positions.size();
     link_.wait_released();  // last step's p.velocities went out borrowed: released before reuse
@@ -111,10 +121,47 @@ class FluidParticipant {
     if (nodes.then_step) step(msg);  // streamed steps: the last POSITIONS_FORCES of step n stands in for STEP
   }
 
+  // docs/protocol.md 6.1: the header's time finite; positions finite and no farther from the domain
+  // than its own size (a lattice index computed from a position beyond that would be absurd or
+  // overflow); forces finite.
+  std::optional<protocol::ErrorReport> refused_nodes(const protocol::Message& msg, const protocol::NodeData& nodes) {
+    const std::string sender = "coupler";
+    auto refuse = [&](const coupler::BadValue& bad) {
+      auto r = coupler::value_error(bad, msg, "fluid", sender);
+      if (!nodes.origin.empty()) r.reason += " (the nodes of " + nodes.origin + ")";
+      return r;
+    };
+    if (auto bad = coupler::bad_time("time", msg.header.time)) return refuse(*bad);
+    if (auto bad = coupler::first_bad_value("positions", nodes.positions)) return refuse(*bad);
+    if (auto bad = coupler::first_bad_value("forces", nodes.forces)) return refuse(*bad);
+    const double n[3] = {double(geometry_.nx), double(geometry_.ny), double(geometry_.nz)};
+    for (std::size_t i = 0; i < nodes.positions.size(); ++i) {
+      const int a = static_cast<int>(i % 3);
+      const double lo = geometry_.origin[a] - n[a] * geometry_.dx, hi = geometry_.origin[a] + 2 * n[a] * geometry_.dx;
+      if (!(nodes.positions[i] >= lo && nodes.positions[i] <= hi))
+        return refuse({"positions", i, 3, nodes.positions[i],
+                       "within the domain extended by its own size, " + std::to_string(lo) + " to " +
+                           std::to_string(hi) + " m"});
+    }
+    return std::nullopt;
+  }
+
+  // STEP (or POSITIONS_FORCES then_step): dt finite, positive and the fluid's own (it cannot step by another), t finite.
+  std::optional<protocol::ErrorReport> refused_step(const protocol::Message& msg) {
+    const double dt = scene_.units.dt();
+    auto bad = coupler::bad_time_step("dt", msg.header.dt);
+    if (!bad && std::abs(msg.header.dt - dt) > 1e-9 * dt)
+      bad = coupler::BadValue{"dt", 0, 1, msg.header.dt, "the fluid's dt = " + std::to_string(dt) + " s (its CONFIG)"};
+    if (!bad) bad = coupler::bad_time("time", msg.header.time);
+    if (bad) return coupler::value_error(*bad, msg, "fluid", "coupler");
+    return std::nullopt;
+  }
+
   // STEP (or the POSITIONS_FORCES marked then_step): collide and stream, then interpolate at the
   // spread positions (eq. 16) and answer. After then_step the last VELOCITIES ends the step
   // (docs/protocol.md 4.2.1); after STEP, STEP_DONE does.
   void step(const protocol::Message& msg) {
+    if (auto bad = refused_step(msg)) return link_.refuse(*bad);
     if (pending_walls_) {  // every node of step n is spread: X_n of the output at step n
       write_walls_row(pending_walls_->dir, pending_walls_->time, false);
       pending_walls_.reset();
@@ -227,7 +274,7 @@ class FluidParticipant {
     w.set_attribute("steps_done", static_cast<std::int64_t>(solver_->steps_done()));
     w.set_attribute("step", static_cast<std::int64_t>(msg.header.step));
     w.commit();
-    link_.send(protocol::make_checkpoint_done(msg.header.step, {path.string()}));
+    link_.send(protocol::make_checkpoint_done(msg.header.step, {path.filename().string()}));
   }
 
   // A run whose directory holds spin_up.h5 (plexus spin-up, fluid/spin_up.hpp) starts from that
@@ -246,6 +293,7 @@ class FluidParticipant {
       fail(path.string() + " was spun up for another geometry or tau",
            "delete it and run plexus spin-up (or plexus run, which does it) again");
     const auto f = r.read_float64("populations", {solver_->populations().size()});
+    refuse_non_finite(path, f);
     solver_->restore(f, r.int64_attribute("steps_done"));
     const auto [uniformity, plane] = fluid::flux_uniformity(*solver_);
     std::cout << "fluid: developed flow from spin_up.h5: the flux through every plane is within " << 100 * uniformity
@@ -256,6 +304,7 @@ class FluidParticipant {
   void restore(const fs::path& dir) {
     io::CheckpointReader r(dir / "fluid.h5");
     const auto f = r.read_float64("populations", {solver_->populations().size()});
+    refuse_non_finite(dir / "fluid.h5", f);
     solver_->restore(f, r.int64_attribute("steps_done"));
     restart_step_ = r.int64_attribute("step");
   }
@@ -283,6 +332,14 @@ class FluidParticipant {
       std::cout << "fluid: membrane nodes in solid cells: at most " << most_in_solid_ << " (step "
                 << most_in_solid_step_ << ")\n";
     std::cout << std::flush;
+  }
+
+  // Populations read from a file enter the fluid here: finite, or the restart stops naming the file.
+  void refuse_non_finite(const fs::path& file, std::span<const double> f) {
+    if (auto bad = coupler::first_bad_value("populations", f, 1))
+      fail(file.string() + ": populations[" + std::to_string(bad->index) + "] = " + std::to_string(bad->value) +
+               " (not finite: the run had diverged, or the file was damaged)",
+           "restart from an earlier checkpoint");
   }
 
   // main() sends the ABORT naming this participant as the origin.

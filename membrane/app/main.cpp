@@ -7,8 +7,10 @@
 #include <CLI/CLI.hpp>
 
 #include <cmath>
+#include <limits>
 #include <iostream>
 
+#include "plexus/coupler/validate.hpp"
 #include "plexus/io/cell_output.hpp"
 #include "plexus/io/checkpoint.hpp"
 #include "plexus/io/csv.hpp"
@@ -44,6 +46,9 @@ class MembraneParticipant {
     if (scene.cells.size() > 1) cell_repulsion_ = scene.cell_repulsion;
     implicit_ = scene.implicit;
     if (auto output = doc.root["output"].as_table()) surfaces_ = (*output)["cells"].value_or(false);
+    // The lattice spacing bounds the velocities accepted (docs/protocol.md 6.1): [domain] is sent
+    // read-only to a membrane that has a fluid.
+    if (root.has("domain")) lattice_dx_ = root.table("domain").quantity("dx", dim::length);
     std::size_t nodes = 0;
     for (auto& spec : scene.cells) {
       Cell c{spec.mesh, make_membrane(spec.mesh, build_topology(spec.mesh), scene.moduli), {}};
@@ -65,7 +70,8 @@ class MembraneParticipant {
       const protocol::Message msg = link_.next();
       switch (msg.type()) {
         case MessageType::step:
-          loads_ ? relax_under_load(msg) : send_forces(msg.header.step, msg.header.time, msg.header.dt);
+          if (auto bad = refused_header(msg)) link_.refuse(*bad);
+          else loads_ ? relax_under_load(msg) : send_forces(msg.header.step, msg.header.time, msg.header.dt);
           break;
         case MessageType::velocities: move(msg); break;
         case MessageType::output: output(msg); break;
@@ -136,13 +142,26 @@ class MembraneParticipant {
 
   // VELOCITIES n: X_{n+1} = X_n + u dt (seed eq. 17), answered with STEP_DONE(n+1), or with
   // streamed steps by POSITIONS_FORCES(n+1) (docs/protocol.md 4.2.1).
+  // A malformed VELOCITIES, or one with a number refused at entry, is answered with ERROR and not
+  // used (docs/protocol.md 6, 6.1); the coupler then ends the run.
   void move(const protocol::Message& msg) {
-    const auto nodes = protocol::read_node_data(msg);
+    protocol::NodeData nodes;
+    try {
+      nodes = protocol::read_node_data(msg);
+    } catch (const protocol::DecodeError& e) {
+      return link_.refuse(e);
+    }
     if (nodes.velocities.size() != positions_.size())
-      throw Error(link_.role() + ": VELOCITIES of step " + std::to_string(msg.header.step) + " carry " +
-                      std::to_string(nodes.velocities.size() / 3) + " nodes, expected " +
-                      std::to_string(positions_.size() / 3),
-                  "the fluid must answer with one velocity per node sent in POSITIONS_FORCES");
+      return link_.refuse(coupler::length_error(msg, "velocities", positions_.size() / 3, nodes.velocities.size() / 3,
+                                                link_.role(), "coupler"));
+    if (auto bad = refused_header(msg)) return link_.refuse(*bad);
+    // No node moves more than one lattice spacing in a step: the immersed boundary's kernel spans
+    // 2-4 spacings, and a faster node is a diverged fluid or a corrupted message.
+    const double bound = lattice_dx_ > 0 ? lattice_dx_ / msg.header.dt : std::numeric_limits<double>::infinity();
+    if (auto bad = coupler::first_bad_value("velocities", nodes.velocities, 3, bound,
+                                            "|u| <= one lattice spacing per step, dx/dt = " + std::to_string(bound) +
+                                                " m/s"))
+      return link_.refuse(coupler::value_error(*bad, msg, link_.role(), "coupler"));
     std::size_t offset = 0;
     for (auto& c : cells_) {
       const auto n = static_cast<Eigen::Index>(c.mesh.vertex_count());
@@ -167,6 +186,14 @@ class MembraneParticipant {
     const double next_time = msg.header.time + msg.header.dt;
     if (link_.streamed_steps()) return send_forces(msg.header.step + 1, next_time, msg.header.dt);
     link_.send(protocol::make_step_done(msg.header.step + 1, next_time));
+  }
+
+  // STEP and VELOCITIES: t finite; dt finite, positive and normal (it multiplies u in X + u dt).
+  std::optional<protocol::ErrorReport> refused_header(const protocol::Message& msg) const {
+    auto bad = coupler::bad_time_step("dt", msg.header.dt);
+    if (!bad) bad = coupler::bad_time("time", msg.header.time);
+    if (bad) return coupler::value_error(*bad, msg, link_.role(), "coupler");
+    return std::nullopt;
   }
 
   // OUTPUT: the per-cell metrics (CSV, always) and the surfaces (HDF5 + XDMF, if [output] cells).
@@ -246,7 +273,7 @@ class MembraneParticipant {
     w.set_attribute("step", static_cast<std::int64_t>(msg.header.step));
     w.set_attribute("time", msg.header.time);
     w.commit();
-    link_.send(protocol::make_checkpoint_done(msg.header.step, {path.string()}));
+    link_.send(protocol::make_checkpoint_done(msg.header.step, {path.filename().string()}));
   }
 
   void restore(const fs::path& dir) {
@@ -254,6 +281,10 @@ class MembraneParticipant {
     for (std::size_t id = 0; id < cells_.size(); ++id) {
       auto& x = cells_[id].mesh.vertices;
       const auto v = r.read_float64("cell_" + std::to_string(id), {static_cast<std::size_t>(x.cols()), 3});
+      if (auto bad = coupler::first_bad_value("cell_" + std::to_string(id), v))
+        throw Error(link_.role() + ": " + (dir / (file_role() + ".h5")).string() + ": " + bad->where() +
+                        " is not finite (the run had diverged, or the file was damaged)",
+                    "restart from an earlier checkpoint");
       x = Eigen::Map<const Positions>(v.data(), 3, x.cols());
     }
     restart_ = Checkpoint{r.int64_attribute("step"), r.float64_attribute("time")};
@@ -266,6 +297,7 @@ class MembraneParticipant {
   }
 
   participant::Participant& link_;
+  double lattice_dx_ = 0;  // [domain] dx [m]; 0 without a fluid (no bound on |u|)
   std::vector<Cell> cells_;
   std::vector<double> positions_, forces_;  // all nodes, sent borrowed in POSITIONS_FORCES
   std::vector<Positions> cell_forces_;  // F(X_n) per cell, the cell-cell repulsion included

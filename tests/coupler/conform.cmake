@@ -2,7 +2,7 @@
 # of plexus-conform against plexus's own three programs (docs/conformance.md).
 if(TARGET plexus-coupler)
   plexus_test(test_step_loop SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_step_loop.cpp ${PROJECT_SOURCE_DIR}/coupler/src/step_loop.cpp
-              LIBS plexus::coupler_scene plexus::transport plexus::io LABEL unit TIMEOUT 30)
+              LIBS plexus::coupler_scene plexus::transport plexus::validate plexus::io LABEL unit TIMEOUT 30)
 endif()
 
 # Every case of plexus-conform against plexus-fluid, plexus-membrane and plexus-coupler
@@ -25,4 +25,21 @@ if(TARGET plexus-conform AND TARGET plexus-fluid AND TARGET plexus-membrane)
   add_test(NAME conform_coupler_curve-unknown-key-refused
            COMMAND plexus-conform coupler --program $<TARGET_FILE:plexus-coupler> --case curve-unknown-key-refused)
   set_tests_properties(conform_coupler_curve-unknown-key-refused PROPERTIES LABELS integration TIMEOUT 60)
+endif()
+
+# Issue 12, participant side only (docs/conformance.md): names and numbers are checked where they
+# enter plexus-fluid and plexus-membrane; a refusal is an ERROR naming the field and index.
+if(TARGET plexus-conform AND TARGET plexus-fluid AND TARGET plexus-membrane)
+  set(PLEXUS_CONFORM_ENTRY_CASES traversal-names unknown-section session-zero non-finite-data short-node-array
+      long-node-array)
+  foreach(c IN LISTS PLEXUS_CONFORM_ENTRY_CASES)
+    add_test(NAME conform_fluid_${c}
+             COMMAND plexus-conform participant --program $<TARGET_FILE:plexus-fluid>
+                     --scene ${PROJECT_SOURCE_DIR}/configs/channel_poiseuille.toml --case ${c})
+    add_test(NAME conform_membrane_${c}
+             COMMAND plexus-conform participant --program $<TARGET_FILE:plexus-membrane> --role membrane/0
+                     --scene ${CMAKE_CURRENT_LIST_DIR}/scenes/conform_membrane.toml --case ${c})
+    set_tests_properties(conform_fluid_${c} conform_membrane_${c}
+                         PROPERTIES LABELS integration TIMEOUT 60 FAIL_REGULAR_EXPRESSION "FAIL ")
+  endforeach()
 endif()

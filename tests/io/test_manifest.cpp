@@ -13,6 +13,7 @@
 //   - the float64 finiteness scan dropped                       -> NanPopulationsAreRefused...
 //   - inside() accepting any name (why_not_plain returning "")  -> LatestLeadingOutIsRefused
 //   - the weakly_canonical containment check in inside() dropped -> ...SymlinkOut
+//   - std::isnormal dropped from the dt check (5e-324 accepted)  -> AbsurdTimeStepsInTheManifestAreRefused
 #include "error_message.hpp"
 #include "io_test_support.hpp"
 

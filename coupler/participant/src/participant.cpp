@@ -4,6 +4,10 @@
 
 #include <fstream>
 #include <iostream>
+#include <set>
+
+#include "plexus/common/config.hpp"
+#include "plexus/io/names.hpp"
 
 namespace plexus::participant {
 namespace {
@@ -27,7 +31,60 @@ std::string fix_for_lost_coupler(const transport::PeerLost& lost, bool curve) {
   return "check that plexus-coupler is running and reachable";
 }
 
+// The sections of the scene a role receives in WELCOME (docs/protocol.md 4.1).
+const std::set<std::string>& sections_of(const std::string& role) {
+  static const std::set<std::string> fluid{"domain", "geometry", "boundaries", "fluid", "output", "time", "contact"};
+  static const std::set<std::string> membrane{"membrane", "cells", "loads", "fluid",  "domain",
+                                              "output",   "time",  "contact"};
+  return role == "fluid" ? fluid : membrane;
+}
+
+std::string listed(const std::set<std::string>& names) {
+  std::string text;
+  for (const auto& n : names) text += (text.empty() ? "[" : ", [") + n + "]";
+  return text;
+}
+
 }  // namespace
+
+void Participant::refuse_welcome(const protocol::ErrorReport& report, const std::string& fix) {
+  endpoint_->send(transport::coupler_role, protocol::make_error(report));
+  endpoint_->wait_released(std::chrono::milliseconds(1000));
+  throw Refused(report.reason, fix);
+}
+
+// docs/protocol.md 4.1 and 5: a WELCOME carries a session (not 0), only the sections of this role,
+// and attachments named by relative paths inside the scene's folder.
+void Participant::check_welcome(const protocol::Message& msg) {
+  auto report = [&](const char* fault, std::string expected, std::string got, std::string reason) {
+    return protocol::ErrorReport{role_, transport::coupler_role, fault, "WELCOME", std::move(expected), std::move(got),
+                                 role_ + " refused WELCOME from coupler (" + fault + "): " + std::move(reason)};
+  };
+  if (msg.header.session == 0)
+    refuse_welcome(report("wrong_session", "a session other than 0", "session 0",
+                          "session 0 is the session of a HELLO; a WELCOME assigns a non-zero one"),
+                   "the coupler must send a random non-zero session id in WELCOME (docs/protocol.md 5)");
+  const ConfigDocument doc = load_config_string(welcome_.config, "WELCOME config");
+  const auto& known = sections_of(role_);
+  for (const auto& [key, value] : doc.root) {
+    const std::string k(key.str());
+    if (!known.count(k))
+      refuse_welcome(report("bad_config", "the sections " + listed(known), "a section [" + k.substr(0, 100) + "]",
+                            "the config holds the section [" + k.substr(0, 100) + "], which " + role_ +
+                                " does not read (its sections are " + listed(known) + ")"),
+                     "check the spelling of the section in the scene; a coupler sends a role only its sections");
+  }
+  for (const auto& f : msg.fields) {
+    if (f.descriptor().dtype != protocol::DType::u8) continue;
+    const std::string why = io::why_not_plain(f.name(), true);
+    if (!why.empty())
+      refuse_welcome(report("bad_value", "attachments named by relative paths inside the scene's folder",
+                            "the attachment name '" + f.name().substr(0, 200) + "'",
+                            "the attachment name '" + f.name().substr(0, 200) + "' " + why),
+                     "name each attachment by its path relative to the scene file, without '..' (e.g. "
+                     "geometry/plexus.png)");
+  }
+}
 
 Participant::Participant(const std::string& endpoint, const std::string& role, Options options)
     : role_(role), options_(std::move(options)) {
@@ -61,12 +118,13 @@ Participant::Participant(const std::string& endpoint, const std::string& role, O
     welcome_ = protocol::read_welcome(msg);
     if (auto r = msg.map.text("restart")) restart_ = *r;
     run_directory_ = msg.map.text("run_directory").value_or(".");
+    check_welcome(msg);
     started_ = std::chrono::steady_clock::now();
     scene_dir_ = std::filesystem::temp_directory_path() /
                  ("plexus-" + std::to_string(::getpid()) + "-" + std::to_string(welcome_.session));
     for (const auto& f : msg.fields) {
       if (f.descriptor().dtype != protocol::DType::u8) continue;
-      const auto path = scene_dir_ / f.name();
+      const auto path = io::inside(scene_dir_, f.name(), true, "the coupler", "attachment");
       std::filesystem::create_directories(path.parent_path());
       std::ofstream out(path, std::ios::binary);
       out.write(reinterpret_cast<const char*>(f.bytes().data()), static_cast<std::streamsize>(f.bytes().size()));
@@ -137,6 +195,16 @@ protocol::Message Participant::next() {
   }
 }
 
+void Participant::refuse(const protocol::DecodeError& error) {
+  std::cerr << role_ << ": refused a message from the coupler: " << error.what() << "\n";
+  send(protocol::make_error(error, role_, transport::coupler_role));
+}
+
+void Participant::refuse(const protocol::ErrorReport& report) {
+  std::cerr << role_ << ": " << report.reason << "\n";
+  send(protocol::make_error(report));
+}
+
 void Participant::refuse(const protocol::Message& message, const std::string& expected) {
   const std::string type(protocol::name(message.type()));
   send(protocol::make_error(protocol::DecodeError(protocol::DecodeFault::unexpected_type, type, expected, type), role_,
@@ -152,6 +220,8 @@ int run_main(const std::string& role, const std::string& endpoint, const Options
       serve(link);
     } catch (const Aborted&) {
       throw;
+    } catch (const Refused&) {
+      throw;  // the ERROR went out; the coupler ends the run
     } catch (const Error& e) {
       link.abort(e.message());  // a bad scene or a failed write: the coupler names us as the origin
       throw;

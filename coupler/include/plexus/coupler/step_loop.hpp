@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "plexus/common/error.hpp"
+#include "plexus/coupler/validate.hpp"
 #include "plexus/protocol/messages.hpp"
 #include "plexus/transport/endpoint.hpp"
 
@@ -59,6 +60,7 @@ struct LoopSettings {
   std::chrono::milliseconds connect_timeout{30000}, step_timeout{60000};
   std::chrono::milliseconds progress_interval{2000};
   bool restart = false;                       // resume from run_directory/checkpoints/latest
+  std::string scene_sha256;                   // of the scene file, in each checkpoint's manifest
 };
 
 // What the loop did, for the run log and the tests.
@@ -102,6 +104,7 @@ class StepLoop {
   std::map<std::string, protocol::Message> next_nodes_;  // POSITIONS_FORCES(n+1) of streamed membranes
   LoopSummary summary_;
   std::chrono::steady_clock::time_point start_, last_progress_;
+  EntryChecks entry_;  // numbers and names that enter here (validate.hpp)
 };
 
 }  // namespace plexus::coupler

@@ -32,6 +32,13 @@ class Aborted : public Error {
   using Error::Error;
 };
 
+// A message this participant refused with ERROR (docs/protocol.md 6): the coupler ends the run,
+// so no ABORT follows; the program exits non-zero.
+class Refused : public Error {
+ public:
+  using Error::Error;
+};
+
 class Participant {
  public:
   // Connects to the coupler, says HELLO and waits for WELCOME. Attachments of the WELCOME
@@ -61,6 +68,10 @@ class Participant {
   void send(const protocol::Message& message);
   // ERROR for a valid message that has no place here ("expected" lists what would have).
   void refuse(const protocol::Message& message, const std::string& expected);
+  // ERROR for a message that cannot be read (a malformed POSITIONS_FORCES or VELOCITIES) or
+  // whose numbers are refused (coupler/validate.hpp); the participant then waits for the ABORT.
+  void refuse(const protocol::DecodeError& error);
+  void refuse(const protocol::ErrorReport& report);
   // Before overwriting arrays sent borrowed: waits until the transport has released them.
   void wait_released();
   // Answers the coupler's BYE (the orderly end).
@@ -69,6 +80,8 @@ class Participant {
   void abort(const std::string& reason);
 
  private:
+  void check_welcome(const protocol::Message& welcome);
+  [[noreturn]] void refuse_welcome(const protocol::ErrorReport& report, const std::string& fix);
   std::string role_;
   Options options_;
   zmq::context_t context_;
