@@ -3,6 +3,9 @@
 if(TARGET plexus-coupler)
   plexus_test(test_step_loop SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_step_loop.cpp ${PROJECT_SOURCE_DIR}/coupler/src/step_loop.cpp
               LIBS plexus::coupler_scene plexus::transport plexus::validate plexus::io LABEL unit TIMEOUT 30)
+  # The coupler's entry checks of what it forwards (coupler/validate.hpp, docs/protocol.md 6.1).
+  plexus_test(test_validate SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_validate.cpp ${PROJECT_SOURCE_DIR}/coupler/src/step_loop.cpp
+              LIBS plexus::coupler_scene plexus::transport plexus::validate plexus::io LABEL unit TIMEOUT 30)
 endif()
 
 # Every case of plexus-conform against plexus-fluid, plexus-membrane and plexus-coupler
