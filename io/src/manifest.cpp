@@ -135,6 +135,9 @@ VerifiedCheckpoint verify_checkpoint(const fs::path& run_directory, const Restar
     throw Error("no checkpoint to restart from (" + latest.string() + " is missing or empty)",
                 "the run must have written a checkpoint ([checkpoint] interval in the scene)");
   // docs/protocol.md 4.3: `latest` holds the plain name of a step_<n> directory inside checkpoints/.
+  if (const std::string why = why_not_plain(name, false); !why.empty())
+    throw Error(latest.string() + " holds the checkpoint name '" + name.substr(0, 200) + "', which " + why,
+                "write the name of a checkpoint directory inside checkpoints/ (e.g. step_0000000100) into it");
   const fs::path dir = inside(checkpoints, name, false, latest.string(), "checkpoint name");
   const bool numbered = name.size() > 5 && name.rfind("step_", 0) == 0 &&
                         std::all_of(name.begin() + 5, name.end(), [](char c) { return c >= '0' && c <= '9'; });
