@@ -374,6 +374,16 @@ std::vector<NamedCase> participant_cases() {
        }},
   });
   // Issue 12: names and numbers are checked where they enter (docs/protocol.md 4.1, 4.3, 5, 6.1).
+  // Mutations of plexus's participants watched failing (applied, rebuilt, run, reverted):
+  //   traversal-names   the attachment-name check of Participant::check_welcome dropped (the program
+  //                     then exits on io::inside's error without an ERROR)
+  //   unknown-section   the section check of check_welcome dropped (CONFIG follows)
+  //   session-zero      the session-0 check of check_welcome dropped (CONFIG follows)
+  //   non-finite-data   fluid: the forces finiteness check, the position range check ("a membrane node
+  //                     left the fluid" ABORT instead), the STEP dt check each dropped; membrane: the
+  //                     velocity check, the |u| dt <= dx bound, the dt check each dropped (STEP_DONE follows)
+  //   long-node-array   the membrane's length check dropped (STEP_DONE follows)
+  //   short-node-array  the fluid's DecodeError catch in spread() dropped (ABORT, not ERROR, as before)
   const double nan = std::nan(""), inf = std::numeric_limits<double>::infinity();
   append(cases, {
       {"traversal-names",
