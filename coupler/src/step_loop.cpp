@@ -271,7 +271,7 @@ void StepLoop::checkpoint(std::uint64_t n, double t) {
   io::CheckpointManifest manifest{static_cast<std::int64_t>(n), t, dt_, settings_.scene_sha256,
                                   {{"coupler", "coupler.h5", ""}}};
   for (const auto& p : settings_.participants)
-    for (const auto& file : entry_.checkpoint_files(p.role, wait_for(p.role, MessageType::checkpoint_done, n)))
+    for (const auto& file : entry_.checkpoint_files(p.role, wait_for(p.role, MessageType::checkpoint_done, n), dir))
       manifest.files.push_back({p.role, file, ""});
   io::CheckpointWriter w(dir / "coupler.h5");
   w.set_attribute("step", static_cast<std::int64_t>(n));

@@ -147,10 +147,19 @@ void EntryChecks::node_data(const std::string& from, const protocol::Message& m,
   }
 }
 
-std::vector<std::string> EntryChecks::checkpoint_files(const std::string& from, const protocol::Message& done) {
+std::vector<std::string> EntryChecks::checkpoint_files(const std::string& from, const protocol::Message& done,
+                                                       const std::filesystem::path& directory) {
   std::vector<std::string> files = protocol::read_files(done);
   for (const auto& f : files) {
-    if (!io::is_plain_file_name(f)) {
+    const bool plain = io::is_plain_file_name(f);
+    if (plain && !std::filesystem::is_regular_file(directory / f)) {
+      protocol::ErrorReport r{"coupler", from, std::string(bad_value_fault), "CHECKPOINT_DONE",
+                              "files written into " + directory.string(), "the file name '" + f + "', no such file",
+                              "coupler refused CHECKPOINT_DONE of step " + std::to_string(done.header.step) + " from " +
+                                  from + ": it lists " + f + ", which is not in " + directory.string()};
+      refuse(from, done, r, "write every checkpoint file into the CHECKPOINT's directory before CHECKPOINT_DONE");
+    }
+    if (!plain) {
       protocol::ErrorReport r;
       r.origin = "coupler";
       r.peer = from;

@@ -12,6 +12,7 @@
 //   - the length comparison in EntryChecks::node_data dropped               -> MembraneSendingOneNodeAfterAnnouncingTwo
 //   - entry_.checkpoint_files bypassed (protocol::read_files used directly) -> CheckpointDoneNamingAPathOutsideIsRefused
 //   - io::write_checkpoint_manifest dropped from StepLoop::checkpoint         -> TheCheckpointHasAManifestWithEveryFile
+//   - the is_regular_file check of EntryChecks::checkpoint_files dropped      -> CheckpointDoneNamingAFileNotWrittenIsRefused
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -118,7 +119,7 @@ void play(transport::Endpoint& link, const Spoil& spoil, Seen& seen) {
       case MessageType::checkpoint: {
         std::vector<std::string> files;
         if (!spoil.checkpoint_file.empty()) {
-          if (spoil.checkpoint_file.find('/') == std::string::npos)
+          if (spoil.checkpoint_file.find('/') == std::string::npos && spoil.checkpoint_file.rfind("missing_", 0) != 0)
             std::ofstream(fs::path(protocol::read_directory(m)) / spoil.checkpoint_file) << me << " state\n";
           files.push_back(spoil.checkpoint_file);
         }
@@ -270,6 +271,12 @@ TEST(EntryChecks, TheCheckpointHasAManifestWithEveryFile) {
   EXPECT_EQ(m.files[1].sha256, io::sha256_file(cp / "fluid.h5"));
   EXPECT_EQ(m.files[2].role, "membrane/0");
   EXPECT_EQ(m.files[2].file, "membrane_0.h5");
+}
+
+TEST(EntryChecks, CheckpointDoneNamingAFileNotWrittenIsRefused) {
+  Outcome o;
+  run(o, scratch("missing"), checkpoint_file("missing_fluid.h5"), {}, 2);
+  expect_blamed(o, o.fluid, "fluid", 2, {"missing_fluid.h5', no such file"});
 }
 
 TEST(EntryChecks, CheckpointDoneNamingAPathOutsideIsRefused) {

@@ -9,6 +9,7 @@
 #pragma once
 #include <cstddef>
 #include <cstdint>
+#include <filesystem>
 #include <limits>
 #include <map>
 #include <optional>
@@ -66,8 +67,10 @@ class EntryChecks {
   // origin membrane), of step n at time t: header time finite and within dt/2 of t; each array
   // finite and of the node count `nodes_of` announced in CONFIG.
   void node_data(const std::string& from, const protocol::Message& m, const std::string& nodes_of, double t);
-  // CHECKPOINT_DONE of `from`: the files it lists, each a plain file name (docs/protocol.md 4.3).
-  std::vector<std::string> checkpoint_files(const std::string& from, const protocol::Message& done);
+  // CHECKPOINT_DONE of `from`: the files it lists, each a plain file name (docs/protocol.md 4.3)
+  // of a file in `directory`.
+  std::vector<std::string> checkpoint_files(const std::string& from, const protocol::Message& done,
+                                            const std::filesystem::path& directory);
 
  private:
   [[noreturn]] void refuse(const std::string& from, const protocol::Message& m, const protocol::ErrorReport& report,
