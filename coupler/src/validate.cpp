@@ -10,11 +10,7 @@ namespace plexus::coupler {
 
 namespace {
 
-std::string number(double v) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.6g", v);
-  return text;
-}
+std::string number(double v) { return number_text(v); }
 
 std::string step_of(const protocol::Message& m) {
   return std::string(protocol::name(m.type())) + " of step " + std::to_string(m.header.step);
@@ -23,6 +19,12 @@ std::string step_of(const protocol::Message& m) {
 constexpr const char* axes = "xyz";
 
 }  // namespace
+
+std::string number_text(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.6g", v);
+  return text;
+}
 
 std::string BadValue::where() const {
   std::string text = field;

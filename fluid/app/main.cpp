@@ -140,8 +140,8 @@ class FluidParticipant {
       const double lo = geometry_.origin[a] - n[a] * geometry_.dx, hi = geometry_.origin[a] + 2 * n[a] * geometry_.dx;
       if (!(nodes.positions[i] >= lo && nodes.positions[i] <= hi))
         return refuse({"positions", i, 3, nodes.positions[i],
-                       "within the domain extended by its own size, " + std::to_string(lo) + " to " +
-                           std::to_string(hi) + " m"});
+                       "within the domain extended by its own size, " + coupler::number_text(lo) + " to " +
+                           coupler::number_text(hi) + " m"});
     }
     return std::nullopt;
   }
@@ -151,7 +151,7 @@ class FluidParticipant {
     const double dt = scene_.units.dt();
     auto bad = coupler::bad_time_step("dt", msg.header.dt);
     if (!bad && std::abs(msg.header.dt - dt) > 1e-9 * dt)
-      bad = coupler::BadValue{"dt", 0, 1, msg.header.dt, "the fluid's dt = " + std::to_string(dt) + " s (its CONFIG)"};
+      bad = coupler::BadValue{"dt", 0, 1, msg.header.dt, "the fluid's dt = " + coupler::number_text(dt) + " s (its CONFIG)"};
     if (!bad) bad = coupler::bad_time("time", msg.header.time);
     if (bad) return coupler::value_error(*bad, msg, "fluid", "coupler");
     return std::nullopt;

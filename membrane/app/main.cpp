@@ -159,7 +159,7 @@ class MembraneParticipant {
     // 2-4 spacings, and a faster node is a diverged fluid or a corrupted message.
     const double bound = lattice_dx_ > 0 ? lattice_dx_ / msg.header.dt : std::numeric_limits<double>::infinity();
     if (auto bad = coupler::first_bad_value("velocities", nodes.velocities, 3, bound,
-                                            "|u| <= one lattice spacing per step, dx/dt = " + std::to_string(bound) +
+                                            "|u| <= one lattice spacing per step, dx/dt = " + coupler::number_text(bound) +
                                                 " m/s"))
       return link_.refuse(coupler::value_error(*bad, msg, link_.role(), "coupler"));
     std::size_t offset = 0;

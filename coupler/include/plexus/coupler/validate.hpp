@@ -37,6 +37,9 @@ struct BadValue {
   std::string where() const;
 };
 
+// A number for these messages: 6 significant digits ("1e-07", "nan").
+std::string number_text(double v);
+
 // The first non-finite value of `values`, or with `bound` the first tuple of `components` values
 // whose Euclidean norm exceeds it (`bound_text` says what the bound is, for the message).
 std::optional<BadValue> first_bad_value(std::string_view field, std::span<const double> values,
