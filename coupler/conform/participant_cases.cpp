@@ -377,7 +377,8 @@ std::vector<NamedCase> participant_cases() {
   // Mutations of plexus's participants watched failing (applied, rebuilt, run, reverted):
   //   traversal-names   the attachment-name check of Participant::check_welcome dropped (the program
   //                     then exits on io::inside's error without an ERROR)
-  //   unknown-section   the section check of check_welcome dropped (CONFIG follows)
+  //   unknown-section   the section check of check_welcome dropped (CONFIG follows); the parse-error
+  //                     catch dropped (exit without ERROR)
   //   session-zero      the session-0 check of check_welcome dropped (CONFIG follows)
   //   non-finite-data   fluid: the forces finiteness check, the position range check ("a membrane node
   //                     left the fluid" ABORT instead), the STEP dt check each dropped; membrane: the
@@ -409,6 +410,8 @@ std::vector<NamedCase> participant_cases() {
          Welcome w = welcome_for(t);
          w.config += "\n[fluid2]\nviscosity = \"1 mPa*s\"\n";
          welcome_refused(t, w, {}, "bad_config", {"[fluid2]"});
+         w.config = "this is [not TOML";  // no solver can read it: refused the same way
+         welcome_refused(t, w, {}, "bad_config", {"WELCOME config"});
          return true;
        }},
       // The refusal carries session 0 (the participant adopted no session), which the played

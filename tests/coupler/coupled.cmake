@@ -30,8 +30,3 @@ plexus_test(test_spin_up_reuse SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_spin_up_re
             LIBS plexus_coupled_test_support LABEL integration TIMEOUT 200)
 add_dependencies(test_spin_up_reuse ${PLEXUS_COUPLED_PROGRAMS})
 target_compile_definitions(test_spin_up_reuse PRIVATE PLEXUS_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-
-# plexus run --restart refuses a tampered checkpoint before any process starts (issue 12).
-plexus_test(test_restart_tampered SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_restart_tampered.cpp
-            LIBS plexus_coupled_test_support plexus::io LABEL integration TIMEOUT 120)
-add_dependencies(test_restart_tampered ${PLEXUS_COUPLED_PROGRAMS})

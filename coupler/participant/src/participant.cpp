@@ -64,7 +64,13 @@ void Participant::check_welcome(const protocol::Message& msg) {
     refuse_welcome(report("wrong_session", "a session other than 0", "session 0",
                           "session 0 is the session of a HELLO; a WELCOME assigns a non-zero one"),
                    "the coupler must send a random non-zero session id in WELCOME (docs/protocol.md 5)");
-  const ConfigDocument doc = load_config_string(welcome_.config, "WELCOME config");
+  ConfigDocument doc;
+  try {
+    doc = load_config_string(welcome_.config, "WELCOME config");
+  } catch (const Error& e) {  // not TOML: refused here, since no solver can read it
+    refuse_welcome(report("bad_config", "a TOML config", "text that is not TOML", e.what()),
+                   "the coupler sends the role's sections of the scene as TOML text (docs/protocol.md 4.1)");
+  }
   const auto& known = sections_of(role_);
   for (const auto& [key, value] : doc.root) {
     const std::string k(key.str());
