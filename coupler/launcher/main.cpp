@@ -13,7 +13,11 @@
 // (README, "Running on several nodes").
 #include <CLI/CLI.hpp>
 
+#include <sys/stat.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <chrono>
 #include <cmath>
@@ -87,6 +91,41 @@ void check_cell_placement(const fluid::Geometry& g, const membrane::MembraneScen
 bool wants_spin_up(const fluid::FluidScene& f, bool has_cells) {
   const bool inlet = f.faces[0].kind == fluid::BoundaryKind::VelocityInlet;
   return f.spin_up.value_or(inlet && has_cells) && inlet;
+}
+
+// A stiff membrane (the implicit update) is resolved by the immersed boundary only where its mesh
+// is as coarse as the fluid grid and its nodes keep half a cell from the walls: node-scale modes
+// finer than the kernel cannot relax through the fluid and hold large, cancelling forces, and a
+// node within half a cell of a halfway bounce-back wall spreads them onto the wall's first fluid
+// cells. Both drive a spurious flow (docs/validation.md, "Mesh spacing and wall gap of a stiff
+// membrane": the seed's cell at edge 0.5 dx, 0.3 dx from a wall, 15 times the flow).
+void warn_stiff_resolution(const fluid::Geometry& g, const membrane::MembraneScene& ms) {
+  const fluid::WallDistance distance(g, 2.0);
+  for (std::size_t i = 0; i < ms.cells.size(); ++i) {
+    const auto& mesh = ms.cells[i].mesh;
+    double edges = 0;
+    for (const auto& t : mesh.triangles)
+      for (int k = 0; k < 3; ++k) edges += (mesh.vertices.col(t[k]) - mesh.vertices.col(t[(k + 1) % 3])).norm();
+    const double edge = edges / (3.0 * mesh.triangles.size()) / g.dx;  // interior edges counted twice, as all
+    if (edge < 0.7)
+      std::cout << "          warning: cell " << i << "'s mean mesh edge is " << edge
+                << " dx: with a stiff membrane, modes finer than the kernel hold large forces that drive a "
+                   "spurious flow (docs/validation.md, \"Mesh spacing and wall gap\"); use fewer subdivisions "
+                   "or a coarser dx for an edge near 1 dx\n";
+    double closest = 1e300;
+    std::size_t near = 0;
+    for (Eigen::Index n = 0; n < mesh.vertices.cols(); ++n) {
+      double X[3];
+      for (int a = 0; a < 3; ++a) X[a] = (mesh.vertices(a, n) - g.origin[a]) / g.dx;
+      const double d = distance.at(X);
+      closest = std::min(closest, d);
+      near += d < 0.5;
+    }
+    if (near > 0)
+      std::cout << "          warning: cell " << i << " starts with " << near << " membrane nodes within 0.5 dx of "
+                << "a wall (closest " << closest << " dx): a stiff membrane there drives a spurious flow "
+                << "(docs/validation.md, \"Mesh spacing and wall gap\"); move it at least 0.5 dx away\n";
+  }
 }
 
 // Options of the spin-up for this scene: the charging tau, the run's tau, and a field change
@@ -270,6 +309,7 @@ int check(const fs::path& scene_path, const fs::path& mask_out = {}) {
       else
         std::cout << "contact: cell-wall repulsion off\n";
       check_cell_placement(g, ms);
+      if (ms.implicit.step_response > 0) warn_stiff_resolution(g, ms);
     } else {
       std::cout << "membrane: " << ms.cells.size() << " cells, membrane only: quasi-static, "
                 << (ms.loads ? ms.loads->forces.size() : 0) << " load steps\n";
@@ -289,7 +329,7 @@ fs::path find_program(const std::string& name) {
 }
 
 int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string endpoint, double grace,
-        bool overwrite, const fs::path& spin_up_file) {
+        bool overwrite, const fs::path& spin_up_file, mode_t dir_mode) {
   if (!restart.empty()) {
     out = restart;
     scene_path = restart / "scene.toml";
@@ -302,9 +342,25 @@ int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string 
                   "choose another --out, add --overwrite to replace it, or resume it with --restart " + out.string());
     fs::remove_all(out);
   }
+  // The run directory is the user's alone unless --run-dir-mode says otherwise: the coupler's
+  // log in it holds the session id, and its ipc:// socket lives there (docs/protocol.md 8.1).
+  const bool created = !fs::exists(out);
+  if (created) {
+    if (out.has_parent_path()) fs::create_directories(out.parent_path());
+    if (mkdir(out.c_str(), dir_mode) != 0 && errno != EEXIST)
+      throw Error("cannot create the run directory " + out.string() + ": " + std::strerror(errno),
+                  "check that its parent is writable, or choose another --out");
+    chmod(out.c_str(), dir_mode);  // the mode as given, whatever the umask
+  }
   // The numbers the run goes at, and a refusal before anything starts; a mask scene's segmented
   // section goes to DIR/geometry_mask.png.
-  check(scene_path, restart.empty() ? out / "geometry_mask.png" : fs::path());
+  try {
+    check(scene_path, restart.empty() ? out / "geometry_mask.png" : fs::path());
+  } catch (...) {
+    std::error_code ignored;
+    if (created) fs::remove(out, ignored);  // a refused scene leaves no run directory (if still empty)
+    throw;
+  }
   const ConfigDocument doc = load_config_file(scene_path.string());
   ConfigNode root(doc.root, "");
   const coupler::CouplerScene cs = coupler::read_coupler_scene(root, scene_path.parent_path());
@@ -315,7 +371,6 @@ int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string 
     const auto c = io::verify_checkpoint(restart, {io::sha256_file(scene_path), roles, cs.steps, cs.duration});
     std::cout << "plexus: restarting from " << c.directory.string() << " (step " << c.step << ", verified)\n";
   }
-  fs::create_directories(out);
   out = fs::canonical(out);
   if (restart.empty()) {
     // The run directory is self-contained: the scene and the files it reads, so that
@@ -408,6 +463,10 @@ int main(int argc, char** argv) {
   spin_cmd->add_option("--out", spin_out, "run directory")->required();
   bool overwrite = false;
   run_cmd->add_flag("--overwrite", overwrite, "replace an earlier run in the --out directory");
+  std::string run_dir_mode = "0700";
+  run_cmd->add_option("--run-dir-mode", run_dir_mode,
+                      "mode of a new run directory (octal; its logs hold the session id, so 0700 by default)")
+      ->capture_default_str();
   std::string table_run;
   auto* table_cmd = app.add_subcommand("table", "print and write the time-point table of a (finished or interrupted) run");
   table_cmd->add_option("run", table_run, "run directory")->required()->check(CLI::ExistingDirectory);
@@ -446,7 +505,16 @@ int main(int argc, char** argv) {
       std::cerr << "plexus run: give SCENE.toml and --out DIR, or --restart DIR\n";
       return 2;
     }
-    return run(scene, out, restart, endpoint, grace, overwrite, spin_up_file);
+    std::size_t used = 0;
+    unsigned long mode = 01000;
+    try {
+      mode = std::stoul(run_dir_mode, &used, 8);
+    } catch (const std::exception&) {
+    }
+    if (run_dir_mode.empty() || used != run_dir_mode.size() || mode > 0777 || !(mode & S_IRWXU))
+      throw Error("--run-dir-mode '" + run_dir_mode + "' is not an octal mode that lets you in",
+                  "give e.g. --run-dir-mode 0750 (the group may read the run) or 0700 (the default)");
+    return run(scene, out, restart, endpoint, grace, overwrite, spin_up_file, static_cast<mode_t>(mode));
   } catch (const Error& e) {
     std::cerr << "plexus: error: " << e.message() << "\n";
     return 1;
