@@ -3,7 +3,7 @@
 # conformance cases of plexus-conform that only the coupler side has.
 if(TARGET plexus-coupler)
   plexus_test(test_strangers SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_strangers.cpp ${PROJECT_SOURCE_DIR}/coupler/src/step_loop.cpp
-              LIBS plexus::coupler_scene plexus::transport plexus::io LABEL unit TIMEOUT 30)
+              LIBS plexus::coupler_scene plexus::transport plexus::validate plexus::io LABEL unit TIMEOUT 30)
 endif()
 
 # Coupler-side conformance cases of docs/conformance.md "Strangers and limits": a stranger during a

@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "plexus/common/error.hpp"
+#include "plexus/coupler/validate.hpp"
 #include "plexus/protocol/messages.hpp"
 #include "plexus/transport/endpoint.hpp"
 
@@ -67,6 +68,7 @@ struct LoopSettings {
   std::chrono::milliseconds progress_interval{2000};
   bool restart = false;                       // resume from run_directory/checkpoints/latest
   std::size_t max_frame_bytes = std::size_t{1} << 30;  // the transport's frame limit, for messages (3.5)
+  std::string scene_sha256;                   // of the scene file, in each checkpoint's manifest
 };
 
 // What the loop did, for the run log and the tests.
@@ -143,6 +145,7 @@ class StepLoop {
   std::map<std::string, protocol::Message> next_nodes_;  // POSITIONS_FORCES(n+1) of streamed membranes
   LoopSummary summary_;
   std::chrono::steady_clock::time_point start_, last_progress_;
+  EntryChecks entry_;  // numbers and names that enter here (validate.hpp)
 };
 
 }  // namespace plexus::coupler
