@@ -6,6 +6,7 @@
 //
 // Each test names the mutation of coupler/src/step_loop.cpp it was watched failing under.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <filesystem>
@@ -150,7 +151,9 @@ struct Outcome {
 // (so that a stranger may hold their routing ids first); the specs say how they misbehave.
 Outcome run(const std::string& name, transport::FakeNetwork& net, Spec fluid_spec = {}, Spec membrane_spec = {},
             const std::function<void()>& before = {}, std::chrono::milliseconds after = 0ms) {
-  const fs::path dir = fs::temp_directory_path() / ("plexus-strangers-" + name);
+  // One directory per process: ctest -j runs these tests as concurrent processes, each computing
+  // the undisturbed reference (a shared directory made them rename each other's checkpoints).
+  const fs::path dir = fs::temp_directory_path() / ("plexus-strangers-" + name + "-" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   auto hub = net.endpoint(transport::coupler_role);
