@@ -38,6 +38,17 @@ struct Instability {
   std::string message() const;    // one line naming step, cell, value and fix
 };
 
+// What the storage holds and what a step copies besides the sweep (benchmarks, docs/fluid.md).
+struct StorageReport {
+  int brick_axis = -1;
+  std::size_t fluid_cells = 0;
+  std::size_t fluid_bricks = 0, ghost_bricks = 0;  // stored slots: lanes x (fluid + ghost bricks)
+  std::size_t fluid_lanes = 0;                     // lanes x fluid bricks: the cells a sweep computes
+  std::size_t scalar_links = 0, moving_links = 0;  // copied after the sweep: periodic; with a delta
+  std::size_t bounce_links = 0, wall_bricks = 0;   // bounce-back closed in the kernel, in so many bricks
+  std::size_t outlet_cells = 0;
+};
+
 class FluidSolver {
  public:
   virtual ~FluidSolver() = default;
@@ -85,6 +96,7 @@ class FluidSolver {
   // Checkpoints: the raw populations in storage order (their meaning depends on the parity
   // of steps_done()); restore() takes them back with the step count, bit-exactly.
   virtual std::span<const double> populations() const = 0;
+  virtual StorageReport storage() const { return {}; }
   virtual void restore(std::span<const double> populations, std::int64_t steps_done) = 0;
 };
 
