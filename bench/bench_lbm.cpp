@@ -9,6 +9,10 @@
 //    cells, see docs/fluid.md). For the pillar box, the step time against the dense box's.
 // 3. Accuracy: force-driven plane Poiseuille and square duct, L2 error against the analytic
 //    solutions (validation-data.md §5) and the seconds to reach steady state.
+// 4. A scene's geometry (`--scene FILE [--dx 0.5um]`): the scene's lattice, collision and tau,
+//    its storage (stored bricks, ghosts, link copies per fluid cell) and its MLUPS per fluid
+//    cell against the dense box's, the two timed in alternation in one process run, so that the
+//    machine's load changes both alike; the ratio is the median of the per-pair ratios.
 // Best and median of several repetitions, the triad measured next to each case. Not a test:
 // run it with bench/run_all.sh, or `plexus-bench-lbm throughput` / `accuracy` for one part.
 #include <omp.h>
@@ -20,13 +24,21 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
+#include <filesystem>
 #include <numbers>
+#include <string>
 #include <vector>
 
+#include "plexus/common/config.hpp"
 #include "plexus/common/error.hpp"
+#include "plexus/fluid/scene.hpp"
 #include "plexus/fluid/solver.hpp"
 
 using namespace plexus::fluid;
+using plexus::ConfigDocument;
+using plexus::ConfigNode;
+using plexus::load_config_file;
 
 namespace {
 
@@ -247,8 +259,115 @@ void accuracy() {
         for (Collision collision : {Collision::BGK, Collision::TRT}) accuracy_case(duct, n, lattice, collision);
 }
 
+double cpu_seconds() {
+  timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
+// Wall and CPU seconds of `steps` steps (an even number: as many AA even as odd steps).
+struct Timing {
+  double wall, cpu;
+};
+Timing time_steps(FluidSolver& s, int steps) {
+  const double c0 = cpu_seconds();
+  const auto t0 = Clock::now();
+  for (int t = 0; t < steps; ++t) s.step();
+  return {seconds_since(t0), cpu_seconds() - c0};
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+void print_storage(const char* what, const FluidSolver& s) {
+  const StorageReport r = s.storage();
+  if (r.fluid_bricks == 0) return;  // a solver without the report
+  const double n = double(r.fluid_cells), lanes = double(r.fluid_lanes) / double(r.fluid_bricks);
+  const double stored = lanes * double(r.fluid_bricks + r.ghost_bricks);
+  std::printf("%s: %zu fluid cells, bricks along %c: %zu fluid bricks (%.2f fluid cells per brick of %.0f), "
+              "%zu ghost bricks\n",
+              what, r.fluid_cells, "xyz"[r.brick_axis], r.fluid_bricks, n / double(r.fluid_bricks), lanes,
+              r.ghost_bricks);
+  std::printf("  per fluid cell: %.2f stored slots, %.2f swept lanes, %.2f ghost slots; %.2f bounce-back links "
+              "(closed in the kernel, %.0f %% of the fluid bricks), %.2f links with a delta, %.2f periodic; "
+              "%zu outlet cells\n",
+              stored / n, double(r.fluid_lanes) / n, lanes * double(r.ghost_bricks) / n, double(r.bounce_links) / n,
+              100.0 * double(r.wall_bricks) / double(r.fluid_bricks), double(r.moving_links) / n,
+              double(r.scalar_links) / n, r.outlet_cells);
+}
+
+// The scene's fluid (lattice, collision, tau, boundaries, geometry; no cells, no IBM force) against
+// the dense periodic box of the throughput part with the same lattice, collision and tau.
+// profile_steps > 0: only the scene, that many steps on the current threads (for perf).
+int scene_benchmark(const std::string& file, const std::string& dx, int repetitions, int profile_steps) {
+  ConfigDocument doc = load_config_file(file);
+  if (!dx.empty()) {
+    toml::table* domain = doc.root["domain"].as_table();
+    if (!domain) throw plexus::Error("scene " + file + " has no [domain] table", "give the scene's [domain] dx");
+    domain->insert_or_assign("dx", dx);
+  }
+  ConfigNode root(doc.root, "");
+  const FluidScene scene = read_fluid_scene(root, std::filesystem::path(file).parent_path());
+  const Geometry geo = build_geometry(scene);
+  if (profile_steps > 0) {
+    auto sc = make_solver(geo, scene.params);
+    print_storage("scene", *sc);
+    const Timing t = time_steps(*sc, 2 * ((profile_steps + 1) / 2));
+    std::printf("%d steps: %.3f ms/step wall, %.3f ms/step CPU, %.1f MLUPS\n", 2 * ((profile_steps + 1) / 2),
+                1e3 * t.wall / profile_steps, 1e3 * t.cpu / profile_steps,
+                double(sc->fluid_cells()) * profile_steps / t.wall / 1e6);
+    return 0;
+  }
+  FluidParams dense_params = scene.params;
+  dense_params.body_force = {0, 0, 0};
+  const int n = out_of_cache_edge();
+  const Geometry dense = dense_box(n);
+  std::printf("\n== Scene %s at dx = %.3g um: %d x %d x %d cells, %zu fluid (%.1f %%), %s %s tau %.3g ==\n",
+              file.c_str(), scene.units.dx() * 1e6, geo.nx, geo.ny, geo.nz, geo.fluid_count(),
+              100 * geo.fluid_fraction(), name(scene.params.lattice), name(scene.params.collision), scene.params.tau);
+  std::printf("against the dense periodic %d^3 box, same lattice, collision and tau; %d pairs of runs in alternation\n",
+              n, repetitions);
+  std::printf("MLUPS per fluid cell (wall; CPU: fluid cells x steps / process CPU seconds, all threads)\n");
+  std::printf("%-7s %10s %10s %10s %10s %8s %8s %9s %9s\n", "threads", "dense", "scene", "dense CPU", "scene CPU",
+              "ratio", "ratio CPU", "dense ms", "scene ms");
+  for (int threads : {1, 2}) {
+    omp_set_num_threads(threads);
+    auto box = make_solver(dense, dense_params);
+    auto sc = make_solver(geo, scene.params);
+    if (threads == 1) {
+      print_storage("  dense box", *box);
+      print_storage("  scene", *sc);
+    }
+    // Steps per timing: about as long as the dense box's 10 steps.
+    const int dense_steps = 10;
+    const int scene_steps =
+        2 * std::max(1, static_cast<int>(double(dense_steps) * double(dense.fluid_count()) / double(geo.fluid_count()) / 2));
+    time_steps(*box, 2);
+    time_steps(*sc, 2);
+    std::vector<double> d, s, dc, sc_cpu, ratio, ratio_cpu;
+    for (int r = 0; r < repetitions; ++r) {
+      const Timing td = time_steps(*box, dense_steps), ts = time_steps(*sc, scene_steps);
+      d.push_back(double(box->fluid_cells()) * dense_steps / td.wall / 1e6);
+      s.push_back(double(sc->fluid_cells()) * scene_steps / ts.wall / 1e6);
+      dc.push_back(double(box->fluid_cells()) * dense_steps / td.cpu / 1e6);
+      sc_cpu.push_back(double(sc->fluid_cells()) * scene_steps / ts.cpu / 1e6);
+      ratio.push_back(s.back() / d.back());
+      ratio_cpu.push_back(sc_cpu.back() / dc.back());
+    }
+    std::printf("%-7d %10.1f %10.1f %10.1f %10.1f %8.3f %8.3f %9.3f %9.3f\n", threads, median(d), median(s), median(dc),
+                median(sc_cpu), median(ratio), median(ratio_cpu), 1e3 * double(box->fluid_cells()) / median(d) / 1e6,
+                1e3 * double(sc->fluid_cells()) / median(s) / 1e6);
+    std::fflush(stdout);
+  }
+  return 0;
+}
+
 }  // namespace
 
+// plexus-bench-lbm --scene FILE [--dx 0.5um] [--repetitions 9]: the scene against the dense box;
+// with --steps N the scene alone for N steps (a profiler's run).
 // plexus-bench-lbm [throughput] [throughput-cache] [accuracy]: the named parts; without arguments
 // throughput (a box beyond the last-level cache) and accuracy. throughput-cache: the 64^3 box.
 int main(int argc, char** argv) {
@@ -256,6 +375,26 @@ int main(int argc, char** argv) {
   std::printf("plexus-bench-lbm: lattice Boltzmann (AA pattern, sparse fluid cells), up to %d threads, "
               "OMP_WAIT_POLICY=%s\n",
               omp_get_max_threads(), wait_policy ? wait_policy : "(unset)");
+  if (argc > 2 && std::strcmp(argv[1], "--scene") == 0) {
+    std::string dx;
+    int repetitions = 9, profile_steps = 0;
+    for (int k = 3; k + 1 < argc; k += 2) {
+      if (std::strcmp(argv[k], "--dx") == 0) dx = argv[k + 1];
+      else if (std::strcmp(argv[k], "--repetitions") == 0) repetitions = std::max(1, std::atoi(argv[k + 1]));
+      else if (std::strcmp(argv[k], "--steps") == 0) profile_steps = std::max(1, std::atoi(argv[k + 1]));
+      else {
+        std::fprintf(stderr, "plexus-bench-lbm: unknown option %s\n  usage: plexus-bench-lbm --scene FILE [--dx 0.5um] "
+                             "[--repetitions 9] [--steps N: the scene alone, N steps]\n", argv[k]);
+        return 2;
+      }
+    }
+    try {
+      return scene_benchmark(argv[2], dx, repetitions, profile_steps);
+    } catch (const plexus::Error& e) {
+      std::fprintf(stderr, "plexus-bench-lbm: %s\n", e.message().c_str());
+      return 1;
+    }
+  }
   auto wanted = [&](const char* part) {
     if (argc == 1) return true;
     for (int k = 1; k < argc; ++k)
