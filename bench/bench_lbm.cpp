@@ -290,12 +290,12 @@ void print_storage(const char* what, const FluidSolver& s) {
               "%zu ghost bricks\n",
               what, r.fluid_cells, "xyz"[r.brick_axis], r.fluid_bricks, n / double(r.fluid_bricks), lanes,
               r.ghost_bricks);
-  std::printf("  per fluid cell: %.2f stored slots, %.2f swept lanes, %.2f ghost slots; link copies %.2f scalar, "
-              "%.2f with a delta, %.2f in vectors after the sweep, %.2f in vectors after their brick; "
+  std::printf("  per fluid cell: %.2f stored slots, %.2f swept lanes, %.2f ghost slots; %.2f bounce-back links "
+              "(closed in the kernel, %.0f %% of the fluid bricks), %.2f links with a delta, %.2f periodic; "
               "%zu outlet cells\n",
-              stored / n, double(r.fluid_lanes) / n, lanes * double(r.ghost_bricks) / n, double(r.scalar_links) / n,
-              double(r.moving_links) / n, lanes * double(r.vector_links) / n, lanes * double(r.brick_vector_links) / n,
-              r.outlet_cells);
+              stored / n, double(r.fluid_lanes) / n, lanes * double(r.ghost_bricks) / n, double(r.bounce_links) / n,
+              100.0 * double(r.wall_bricks) / double(r.fluid_bricks), double(r.moving_links) / n,
+              double(r.scalar_links) / n, r.outlet_cells);
 }
 
 // The scene's fluid (lattice, collision, tau, boundaries, geometry; no cells, no IBM force) against

@@ -23,10 +23,17 @@
 //   (i, x + c_i) after an odd one, image = x + c_i wrapped into the box (the rows of the other
 //   two axes are wrapped in the brick table itself).
 // No copy's source is another's destination, and every source is written by a fluid cell, so the
-// copies run in any order, and the values computed in the solid lanes of fluid bricks never reach
-// a fluid cell. A bounce-back link into a ghost brick (no cell there is swept) is closed right
-// after its own brick, while its slots are in cache; the others after the whole sweep.
+// copies run in any order. The sweep stores the lanes of fluid cells only (lbm_sweep.hpp), so a
+// bounce-back link's two slots are written by its own brick and its copy alone (its ghost, a
+// solid lane or a ghost brick, is swept by no one; in an odd step its partner, the cell's own
+// slot, is written only by the solid cell's lane, which is not stored): the links with a delta
+// are closed right after their brick, by the thread that swept it. Periodic links across A read
+// a slot of another brick: they wait for the whole sweep.
+// Bounce-back links without a delta (walls, solid cells: nearly all) need no copy at all: the
+// odd-step kernel reads and writes the cell's own slots for them (lbm_sweep.hpp), the two copies
+// composed, and the even step is local anyway.
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <new>
@@ -98,6 +105,7 @@ struct HugePageAllocator {
 struct Link {
   std::uint32_t ghost, partner;
 };
+
 struct MovingLink {
   std::uint32_t ghost, partner;
   double delta;
@@ -188,7 +196,6 @@ class LbmSolver final : public FluidSolver {
     else
       sweep<false>();
     ++steps_;
-    for (const OutletCell& o : outlet_cells_) apply_outlet(o);
   }
 
   std::int64_t steps_done() const override { return steps_; }
@@ -329,8 +336,8 @@ class LbmSolver final : public FluidSolver {
     r.fluid_lanes = kernels::lanes * rows_.size();
     r.scalar_links = links_.size();
     r.moving_links = moving_links_.size();
-    r.vector_links = vector_links_.size();
-    r.brick_vector_links = brick_vector_links_.size();
+    for (std::uint8_t m : bounce_) r.bounce_links += static_cast<std::size_t>(std::popcount(m));
+    r.wall_bricks = bounce_.size() / L::q;
     r.outlet_cells = outlet_cells_.size();
     return r;
   }
@@ -386,9 +393,15 @@ class LbmSolver final : public FluidSolver {
   }
 
   // Storage index of the population f_i that the next step reads for the fluid cell `cell`.
-  std::size_t read_index(std::int32_t cell, int i) const {
-    if (steps_ % 2 == 0) return static_cast<std::size_t>(i) * stride_ + cell;
-    const kernels::BrickRows& b = rows_[fluid_brick_[cell / kernels::lanes]];
+  std::size_t read_index(std::int32_t cell, int i) const { return read_index(cell, i, steps_ % 2 == 0); }
+  // The same for the step of the given parity.
+  std::size_t read_index(std::int32_t cell, int i, bool even) const {
+    if (even) return static_cast<std::size_t>(i) * stride_ + cell;
+    const std::int32_t brick = fluid_brick_[cell / kernels::lanes];
+    // A wall behind the cell: f_i is where the even step left f*_opp(i) (lbm_sweep.hpp).
+    if (bounce_of_[brick] != no_walls && (bounce_[bounce_of_[brick] + L::opposite[i]] >> (cell % kernels::lanes) & 1))
+      return static_cast<std::size_t>(i) * stride_ + cell;
+    const kernels::BrickRows& b = rows_[brick];
     const int a = axis_, ca = L::c[i][a], cb = L::c[i][(a + 1) % 3], cc = L::c[i][(a + 2) % 3];
     return static_cast<std::size_t>(L::opposite[i]) * stride_ + b.row[kernels::row_of(-cb, -cc)] +
            cell % kernels::lanes - ca;
@@ -410,14 +423,17 @@ class LbmSolver final : public FluidSolver {
   }
 
   // After the step: f_k(x) = f_k(d) + f_eq_k(rho0, u_d) - f_eq_k(rho_d, u_d) for each k entering
-  // from beyond XMax. The slots of x written here are read by x alone in the next step.
+  // from beyond XMax. The slots of x written here are read by x alone in the next step, whose
+  // parity is NextEven.
+  template <bool NextEven>
   void apply_outlet(const OutletCell& o) {
     double fd[L::q];
-    for (int i = 0; i < L::q; ++i) fd[i] = f_[read_index(o.donor, i)];
+    for (int i = 0; i < L::q; ++i) fd[i] = f_[read_index(o.donor, i, NextEven)];
     const kernels::Moments m = kernels::moments<L>(fd, nullptr);
     for (int i = 0; i < L::q; ++i)
       if (L::c[i][0] < 0)
-        f_[read_index(o.cell, i)] = fd[i] + (params_.rho0 - m.rho) / m.rho * kernels::equilibrium<L>(i, m.rho, m.u);
+        f_[read_index(o.cell, i, NextEven)] =
+            fd[i] + (params_.rho0 - m.rho) / m.rho * kernels::equilibrium<L>(i, m.rho, m.u);
   }
 
   kernels::Moments cell_moments(std::int32_t cell) const {
@@ -454,59 +470,57 @@ class LbmSolver final : public FluidSolver {
     const Forcing untouched = has_body_force_ ? Forcing::Uniform : Forcing::None;
     const std::size_t bricks = rows_.size();
     double* const f = f_.data();
-    const std::size_t links = links_.size(), moving = moving_links_.size(), vectors = vector_links_.size();
-    // One parallel region per step: the bricks, a barrier, then the links that wait for the sweep.
+    const std::uint8_t* const bounce = bounce_.data();
+    const std::size_t periodic = links_.size(), outlets = outlet_cells_.size();
+    // One parallel region per step: the bricks, each with its bounce-back links; then, after a
+    // barrier, the periodic links and the outlet, which read slots of other bricks.
 #pragma omp parallel if (fluid_cells() >= parallel_threshold)
     {
-#pragma omp for schedule(static)
+#pragma omp for schedule(static) nowait
       for (std::size_t b = 0; b < bricks; ++b) {
         const kernels::BrickRows& rows = rows_[b];
         std::uint64_t any_touched;  // the lanes flags of the brick at once
         static_assert(kernels::lanes == sizeof any_touched);
         std::memcpy(&any_touched, touched + rows.row[kernels::row_of(0, 0)], sizeof any_touched);
+        const std::uint8_t* const walls = Even || bounce_of_[b] == no_walls ? nullptr : bounce + bounce_of_[b];
         switch (any_touched != 0 ? Forcing::Field : untouched) {
           case Forcing::None:
-            kernels::collide_stream_brick<L, C, Forcing::None, Even, A>(s, rows, fluid_lanes_[b], relax_, force);
+            kernels::collide_stream_brick<L, C, Forcing::None, Even, A>(s, rows, fluid_lanes_[b], relax_, force, walls);
             break;
           case Forcing::Uniform:
-            kernels::collide_stream_brick<L, C, Forcing::Uniform, Even, A>(s, rows, fluid_lanes_[b], relax_, force);
+            kernels::collide_stream_brick<L, C, Forcing::Uniform, Even, A>(s, rows, fluid_lanes_[b], relax_, force,
+                                                                           walls);
             break;
           case Forcing::Field:
-            kernels::collide_stream_brick<L, C, Forcing::Field, Even, A>(s, rows, fluid_lanes_[b], relax_, force);
+            kernels::collide_stream_brick<L, C, Forcing::Field, Even, A>(s, rows, fluid_lanes_[b], relax_, force, walls);
             break;
         }
-        for (std::uint32_t k = brick_links_begin_[b]; k < brick_links_begin_[b + 1]; ++k)
-          close_vector_link<Even>(brick_vector_links_[k]);
+        for (std::uint32_t k = moving_links_begin_[b]; k < moving_links_begin_[b + 1]; ++k) {
+          const MovingLink& l = moving_links_[k];
+          if constexpr (Even)
+            f[l.ghost] = f[l.partner] + l.delta;
+          else
+            f[l.partner] = f[l.ghost] + l.delta;
+        }
       }
-#pragma omp for schedule(static) nowait
-      for (std::size_t k = 0; k < links; ++k) close_link<Even>(links_[k]);
-#pragma omp for schedule(static) nowait
-      for (std::size_t k = 0; k < vectors; ++k) close_vector_link<Even>(vector_links_[k]);
+      if (periodic + outlets > 0) {
+#pragma omp barrier
+        if (periodic > 0) {
 #pragma omp for schedule(static)
-      for (std::size_t k = 0; k < moving; ++k) {
-        const MovingLink& l = moving_links_[k];
-        if constexpr (Even)
-          f[l.ghost] = f[l.partner] + l.delta;
-        else
-          f[l.partner] = f[l.ghost] + l.delta;
+          for (std::size_t k = 0; k < periodic; ++k) {
+            const Link l = links_[k];
+            if constexpr (Even)
+              f[l.ghost] = f[l.partner];
+            else
+              f[l.partner] = f[l.ghost];
+          }
+        }
+        // After the copies (it overwrites what links through the box's XMax edges left), with
+        // the populations the next step reads: those of the other parity.
+#pragma omp for schedule(static) nowait
+        for (std::size_t k = 0; k < outlets; ++k) apply_outlet<!Even>(outlet_cells_[k]);
       }
     }
-  }
-
-  template <bool Even>
-  void close_link(Link l) {
-    if constexpr (Even)
-      f_[l.ghost] = f_[l.partner];
-    else
-      f_[l.partner] = f_[l.ghost];
-  }
-  template <bool Even>
-  void close_vector_link(Link l) {
-    double* const f = f_.data();
-    if constexpr (Even)
-      std::memcpy(f + l.ghost, f + l.partner, sizeof(kernels::Lanes));
-    else
-      std::memcpy(f + l.partner, f + l.ghost, sizeof(kernels::Lanes));
   }
 
   // Fluid bricks and stored bricks for bricks along axis `axis`: lanes_of[key] has bit l set for
@@ -613,7 +627,6 @@ class LbmSolver final : public FluidSolver {
     enum Kind { streams, periodic, wall } kind = streams;
     std::uint32_t ghost = 0, partner = 0;
     double delta = 0;
-    bool into_ghost_brick = false;  // no cell at x + c_i is swept
   };
   // p: the coordinates of cell.
   LinkPlan plan_link(std::int32_t cell, const std::array<int, 3>& p, int i) const {
@@ -639,7 +652,6 @@ class LbmSolver final : public FluidSolver {
     LinkPlan l;
     const std::size_t target = slot_at(t);
     l.ghost = static_cast<std::uint32_t>(i * stride_ + target);
-    l.into_ghost_brick = fluid_brick_[target / kernels::lanes] < 0;
     if (fluid_image) {
       l.kind = LinkPlan::periodic;
       l.partner = static_cast<std::uint32_t>(i * stride_ + slot_at(image));
@@ -662,36 +674,34 @@ class LbmSolver final : public FluidSolver {
     return l;
   }
 
-  // The links of each fluid brick, and the outlet cells. A direction in which every lane of a
-  // brick bounces back without a delta (walls along the brick axis: the sides of an extruded
-  // mask, of pillars) is one vector of lanes copies; the others are copied one by one.
+  // The links of each fluid brick, and the outlet cells. Bounce-back without a delta: a bit in
+  // the brick's masks (bounce_, Q per brick with walls), closed by the kernel; the links with a
+  // delta (moving walls, the inlet) and the periodic ones are copied one by one.
   void build_links() {
-    brick_links_begin_.assign(rows_.size() + 1, 0);
+    bounce_of_.assign(rows_.size(), no_walls);
+    moving_links_begin_.assign(rows_.size() + 1, 0);
     for (std::size_t b = 0; b < rows_.size(); ++b) {
       const auto own = static_cast<std::int32_t>(rows_[b].row[kernels::row_of(0, 0)]);
-      std::array<int, 3> p[kernels::lanes];
-      for (int l = 0; l < kernels::lanes; ++l) p[l] = coordinates(own + l);
-      for (int i = 1; i < L::q; ++i) {
-        LinkPlan lane[kernels::lanes];
-        bool vector = fluid_lanes_[b] == 0xff, local = true;
+      std::uint8_t mask[L::q] = {};
+      for (int i = 1; i < L::q; ++i)
         for (int l = 0; l < kernels::lanes; ++l) {
-          if (fluid_lanes_[b] >> l & 1) lane[l] = plan_link(own + l, p[l], i);
-          vector = vector && lane[l].kind == LinkPlan::wall && lane[l].delta == 0;
-          local = local && lane[l].into_ghost_brick;
+          if (!(fluid_lanes_[b] >> l & 1)) continue;
+          const LinkPlan link = plan_link(own + l, coordinates(own + l), i);
+          if (link.kind == LinkPlan::periodic) {
+            links_.push_back({link.ghost, link.partner});
+          } else if (link.kind == LinkPlan::wall && link.delta != 0) {
+            moving_links_.push_back({link.ghost, link.partner, link.delta});
+            ++moving_links_begin_[b + 1];
+          } else if (link.kind == LinkPlan::wall) {
+            mask[i] = static_cast<std::uint8_t>(mask[i] | 1u << l);
+          }
         }
-        if (vector) {  // ghost and partner of lane l: lane 0's + l
-          (local ? brick_vector_links_ : vector_links_).push_back({lane[0].ghost, lane[0].partner});
-          if (local) ++brick_links_begin_[b + 1];
-          continue;
-        }
-        for (const LinkPlan& l : lane)
-          if (l.kind == LinkPlan::wall && l.delta != 0)
-            moving_links_.push_back({l.ghost, l.partner, l.delta});
-          else if (l.kind != LinkPlan::streams)
-            links_.push_back({l.ghost, l.partner});
+      if (std::any_of(mask, mask + L::q, [](std::uint8_t m) { return m != 0; })) {
+        bounce_of_[b] = static_cast<std::uint32_t>(bounce_.size());
+        bounce_.insert(bounce_.end(), mask, mask + L::q);
       }
     }
-    for (std::size_t b = 0; b < rows_.size(); ++b) brick_links_begin_[b + 1] += brick_links_begin_[b];
+    for (std::size_t b = 0; b < rows_.size(); ++b) moving_links_begin_[b + 1] += moving_links_begin_[b];
     // In the order of the ghost slots: each direction's array is walked forward.
     std::sort(links_.begin(), links_.end(), [](const Link& a, const Link& b) { return a.ghost < b.ghost; });
     if (geo_.face(Face::XMax).kind != BoundaryKind::Outlet) return;
@@ -738,11 +748,12 @@ class LbmSolver final : public FluidSolver {
   std::vector<std::int32_t> fluid_slots_;      // the fluid cells' slots, in storage order
   std::size_t stride_ = 0;                     // distance between the arrays of two directions
   std::vector<double, HugePageAllocator<double>> f_;
-  std::vector<Link> links_;                    // closed after the sweep
-  std::vector<MovingLink> moving_links_;       // closed after the sweep
-  std::vector<Link> vector_links_;             // lanes links at once, closed after the sweep
-  std::vector<Link> brick_vector_links_;       // lanes links at once into ghost bricks, closed after their brick
-  std::vector<std::uint32_t> brick_links_begin_;  // brick b: brick_vector_links_[begin[b] .. begin[b + 1])
+  std::vector<Link> links_;                    // periodic, closed after the sweep
+  static constexpr std::uint32_t no_walls = std::numeric_limits<std::uint32_t>::max();
+  std::vector<std::uint8_t> bounce_;           // bounce-back masks, Q per fluid brick with walls (lbm_sweep.hpp)
+  std::vector<std::uint32_t> bounce_of_;       // fluid brick -> its masks in bounce_, or no_walls
+  std::vector<MovingLink> moving_links_;       // bounce-back with a delta, closed after their brick
+  std::vector<std::uint32_t> moving_links_begin_;  // brick b: moving_links_[begin[b] .. begin[b + 1])
   std::vector<OutletCell> outlet_cells_;
   ForceField force_;
   std::int64_t steps_ = 0;

@@ -22,6 +22,10 @@
 #include <cstdint>
 #include <utility>
 
+#ifdef __AVX512F__
+#include <immintrin.h>
+#endif
+
 #include "plexus/fluid/lattice.hpp"
 #include "plexus/fluid/lbm_kernels.hpp"
 #include "plexus/fluid/solver.hpp"
@@ -152,22 +156,69 @@ inline Lanes load_shifted(const double* from) {
   }
 }
 
-// One brick: fluid_lanes has bit l set where lane l is a fluid cell; the other lanes (solid
-// cells of the brick, cells beyond the box) are computed along and their results replaced by
-// the lattice weights, so that ghost slots hold finite values.
+// The lanes of v whose bit is set in `mask` into to[0 .. lanes); the other slots are not written
+// at all (no load-blend-store: another thread may be writing them).
+inline void store_lanes(double* to, const Lanes& v, std::uint8_t mask) {
+#ifdef __AVX512F__
+  _mm512_mask_storeu_pd(to, mask, reinterpret_cast<const __m512d&>(v));
+#else
+  for (int l = 0; l < lanes; ++l)
+    if (mask >> l & 1) to[l] = v[l];
+#endif
+}
+
+// A select of lanes by a bit mask: bit l of mask set takes a[l], else b[l].
+inline Lanes select_lanes(std::uint8_t mask, const Lanes& a, const Lanes& b) {
+  using Mask = long __attribute__((vector_size(lanes * sizeof(long))));
+  const Mask lane_bit = {1, 2, 4, 8, 16, 32, 64, 128};
+  return (lane_bit & static_cast<long>(mask)) != 0 ? a : b;
+}
+
+// One brick: fluid_lanes has bit l set where lane l is a fluid cell. The other lanes (solid
+// cells of the brick, cells beyond the box) are computed along and not stored, so that a sweep
+// writes only slots that fluid cells own and the link copies after a brick (lbm_solver.cpp) need
+// not wait for the bricks of other threads.
+//
+// bounce (odd steps only; nullptr: none): bounce[i] has bit l set where the link of lane l in
+// direction i is a halfway bounce-back without a delta (x + c_i solid or beyond a wall face).
+// Such a link is closed in place, with the AA slots (Bailey et al. 2009) of the cell itself:
+// the even step before left f*_opp(i) of the cell in (i, x), which is f_i of this step (read
+// there instead of at x - c_i); f*_i goes to (opposite(i), x), where the next even step reads
+// f_opp(i) (written instead of x + c_i). The slots at x -+ c_i are not touched: a wall needs no
+// ghost slot and no copy. Even steps are local and need nothing.
 // Flattened: every lambda and kernel inlined, so the populations stay in vector registers.
 template <class L, Collision C, Forcing F, bool Even, int A>
 [[gnu::flatten]] inline void collide_stream_brick(const Sweep& s, const BrickRows& b, std::uint8_t fluid_lanes,
-                                                  const Relaxation& r, const BlockForce& force) {
+                                                  const Relaxation& r, const BlockForce& force,
+                                                  const std::uint8_t* bounce = nullptr) {
   const std::size_t own = b.row[row_of(0, 0)];
   Lanes p[L::q];
-  for_each_velocity<L::q>([&](auto i) {
-    constexpr int ca = L::c[i][A], cb = L::c[i][(A + 1) % 3], cc = L::c[i][(A + 2) % 3];
-    if constexpr (Even)
-      __builtin_memcpy(&p[i], s.f + i * s.stride + own, sizeof(Lanes));
-    else
-      p[i] = load_shifted<-ca>(s.f + L::opposite[i] * s.stride + b.row[row_of(-cb, -cc)]);
-  });
+  const auto from = [&](auto i) -> const double* {
+    constexpr int cb = L::c[i][(A + 1) % 3], cc = L::c[i][(A + 2) % 3];
+    return s.f + L::opposite[i] * s.stride + b.row[row_of(-cb, -cc)];
+  };
+  if (Even || !bounce) [[likely]] {
+    for_each_velocity<L::q>([&](auto i) {
+      constexpr int ca = L::c[i][A];
+      if constexpr (Even)
+        __builtin_memcpy(&p[i], s.f + i * s.stride + own, sizeof(Lanes));
+      else
+        p[i] = load_shifted<-ca>(from(i));
+    });
+  } else {
+    for_each_velocity<L::q>([&](auto i) {
+      constexpr int ca = L::c[i][A];
+      const std::uint8_t back = bounce[L::opposite[i]];
+      Lanes here;
+      __builtin_memcpy(&here, s.f + i * s.stride + own, sizeof(Lanes));
+      if (back == fluid_lanes)
+        p[i] = here;
+      else if (back == 0)
+        p[i] = load_shifted<-ca>(from(i));
+      else
+        p[i] = select_lanes(back, here, load_shifted<-ca>(from(i)));
+    });
+  }
   Lanes g[3] = {};
   if constexpr (F == Forcing::Uniform)
     for (int a = 0; a < 3; ++a) g[a] = Lanes{} + force.body[a];
@@ -175,17 +226,25 @@ template <class L, Collision C, Forcing F, bool Even, int A>
     for (int a = 0; a < 3; ++a)
       for (int l = 0; l < lanes; ++l) g[a][l] = force.body[a] + force.field[3 * (own + l) + a];
   collide_block<L, C, F>(p, r, g, force.body);
-  if (fluid_lanes != 0xff) [[unlikely]] {
-    using Mask = long __attribute__((vector_size(lanes * sizeof(long))));
-    const Mask lane_bit = {1, 2, 4, 8, 16, 32, 64, 128};
-    const Mask fluid = (lane_bit & static_cast<long>(fluid_lanes)) != 0;
-    for_each_velocity<L::q>([&](auto i) { p[i] = fluid ? p[i] : Lanes{} + L::w[i]; });
-  }
-  for_each_velocity<L::q>([&](auto i) {
+  const auto to = [&](auto i) -> double* {
     constexpr int ca = L::c[i][A], cb = L::c[i][(A + 1) % 3], cc = L::c[i][(A + 2) % 3];
-    const std::size_t to = Even ? L::opposite[i] * s.stride + own : i * s.stride + b.row[row_of(cb, cc)] + ca;
-    __builtin_memcpy(s.f + to, &p[i], sizeof(Lanes));
-  });
+    return s.f + (Even ? L::opposite[i] * s.stride + own : i * s.stride + b.row[row_of(cb, cc)] + ca);
+  };
+  if (Even || !bounce) [[likely]] {
+    if (fluid_lanes == 0xff) [[likely]]
+      for_each_velocity<L::q>([&](auto i) { __builtin_memcpy(to(i), &p[i], sizeof(Lanes)); });
+    else
+      for_each_velocity<L::q>([&](auto i) { store_lanes(to(i), p[i], fluid_lanes); });
+  } else {
+    for_each_velocity<L::q>([&](auto i) {
+      const std::uint8_t back = bounce[i], on = fluid_lanes & ~back;
+      if (on == 0xff)
+        __builtin_memcpy(to(i), &p[i], sizeof(Lanes));
+      else if (on != 0)
+        store_lanes(to(i), p[i], on);
+      if (back != 0) store_lanes(s.f + L::opposite[i] * s.stride + own, p[i], back);
+    });
+  }
 }
 
 }  // namespace plexus::fluid::kernels

@@ -44,8 +44,8 @@ struct StorageReport {
   std::size_t fluid_cells = 0;
   std::size_t fluid_bricks = 0, ghost_bricks = 0;  // stored slots: lanes x (fluid + ghost bricks)
   std::size_t fluid_lanes = 0;                     // lanes x fluid bricks: the cells a sweep computes
-  std::size_t scalar_links = 0, moving_links = 0;  // copied one by one after the sweep (moving: with a delta)
-  std::size_t vector_links = 0, brick_vector_links = 0;  // lanes links per copy: after the sweep; after their brick
+  std::size_t scalar_links = 0, moving_links = 0;  // copied after the sweep: periodic; with a delta
+  std::size_t bounce_links = 0, wall_bricks = 0;   // bounce-back closed in the kernel, in so many bricks
   std::size_t outlet_cells = 0;
 };
 
