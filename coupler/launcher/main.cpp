@@ -106,7 +106,8 @@ void warn_stiff_resolution(const fluid::Geometry& g, const membrane::MembraneSce
     double edges = 0;
     for (const auto& t : mesh.triangles)
       for (int k = 0; k < 3; ++k) edges += (mesh.vertices.col(t[k]) - mesh.vertices.col(t[(k + 1) % 3])).norm();
-    const double edge = edges / (3.0 * mesh.triangles.size()) / g.dx;  // every edge of the closed mesh is a side of two triangles: the mean side is the mean edge
+    // Every edge of the closed mesh is a side of two triangles: the mean side is the mean edge.
+    const double edge = edges / (3.0 * mesh.triangles.size()) / g.dx;
     if (edge < 0.7)
       std::cout << "          warning: cell " << i << "'s mean mesh edge is " << edge
                 << " dx: with a stiff membrane, modes finer than the kernel hold large forces that drive a "
