@@ -49,15 +49,20 @@ using namespace plexus;
 
 namespace {
 
+// A mesh's nodes in lattice coordinates of g (3 values per node).
+std::vector<double> lattice_positions(const fluid::Geometry& g, const membrane::Positions& v) {
+  std::vector<double> lattice(v.size());
+  for (Eigen::Index n = 0; n < v.cols(); ++n)
+    for (int a = 0; a < 3; ++a) lattice[3 * n + a] = (v(a, n) - g.origin[a]) / g.dx;
+  return lattice;
+}
+
 // Refuses cells that start inside a wall, a pillar or another cell (a membrane node there is
 // outside the fluid: the immersed boundary cannot move it back), naming the cell and the fix.
 void check_cell_placement(const fluid::Geometry& g, const membrane::MembraneScene& ms) {
   for (std::size_t i = 0; i < ms.cells.size(); ++i) {
     const auto& v = ms.cells[i].mesh.vertices;
-    std::vector<double> lattice(v.size());
-    for (Eigen::Index n = 0; n < v.cols(); ++n)
-      for (int a = 0; a < 3; ++a) lattice[3 * n + a] = (v(a, n) - g.origin[a]) / g.dx;
-    const std::size_t inside = fluid::points_in_solid(g, lattice);
+    const std::size_t inside = fluid::points_in_solid(g, lattice_positions(g, v));
     if (inside > 0)
       throw ConfigError("cells[" + std::to_string(i) + "]",
                         "cell " + std::to_string(i) + " starts with " + std::to_string(inside) + " of " +
@@ -115,10 +120,9 @@ void warn_stiff_resolution(const fluid::Geometry& g, const membrane::MembraneSce
                    "or a coarser dx for an edge near 1 dx\n";
     double closest = 1e300;
     std::size_t near = 0;
-    for (Eigen::Index n = 0; n < mesh.vertices.cols(); ++n) {
-      double X[3];
-      for (int a = 0; a < 3; ++a) X[a] = (mesh.vertices(a, n) - g.origin[a]) / g.dx;
-      const double d = distance.at(X);
+    const std::vector<double> lattice = lattice_positions(g, mesh.vertices);
+    for (std::size_t n = 0; n + 2 < lattice.size(); n += 3) {
+      const double d = distance.at(&lattice[n]);
       closest = std::min(closest, d);
       near += d < 0.5;
     }
