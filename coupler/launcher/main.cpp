@@ -39,6 +39,7 @@
 #include "plexus/io/files.hpp"
 #include "plexus/membrane/dynamics.hpp"
 #include "plexus/membrane/measures.hpp"
+#include "plexus/membrane/mobility.hpp"
 #include "plexus/membrane/scene.hpp"
 #include "plexus/membrane/topology.hpp"
 #include "process.hpp"
@@ -284,23 +285,29 @@ int check(const fs::path& scene_path, const fs::path& mask_out = {}) {
     membrane::MembraneScene ms = membrane::read_membrane_scene(membrane_root, dir);
     if (cs.has_fluid) {
       std::cout << membrane::format_report(ms, viscosity, dt);
-      // The explicit membrane update needs every membrane relaxation time well above dt
-      // (validation-data.md section 8): refuse below 1, warn below 5.
+      // Explicit Euler multiplies the fastest mode of the coupled step by 1 - S, S the explicit step
+      // number (mobility.hpp): refuse at S >= 2, warn at S >= 1 (the mode oscillates as it decays).
+      // On the stability map every run up to S = 1.66 was stable and every run from 2.25 blew up; the
+      // relaxation-time margin did not separate them (docs/validation.md, "Stability map").
       const auto& mesh = ms.cells.front().mesh;
-      const double margin = membrane::stability_margins(
-          membrane::make_membrane(mesh, membrane::build_topology(mesh), ms.moduli), viscosity, dt).smallest();
+      const membrane::Membrane cell = membrane::make_membrane(mesh, membrane::build_topology(mesh), ms.moduli);
+      const double dx = fs_.units.dx();
+      membrane::StepMobility step_mobility(fs_.kernel, dx, dt / (fs_.density * dx * dx * dx));
+      const double step_number = membrane::explicit_step_number(cell, mesh.vertices, step_mobility, dt);
+      std::cout << "          explicit step number S = " << step_number
+                << " (dt^2 lambda_max(G H) / (rho dx^3); explicit Euler is stable below 2)\n";
       if (ms.implicit.step_response > 0)
         std::cout << "          implicit membrane update: the fluid's step mobility, beta = "
-                  << ms.implicit.step_response << " (explicit margin " << margin << " dt; docs/validation.md, "
-                  << "\"Stiff membranes\")\n";
-      else if (margin < 1)
-        throw Error("the explicit membrane update is unstable: its fastest relaxation time is " +
-                        std::to_string(margin) + " dt",
-                    "set [membrane] update = \"implicit\" (stable at any margin), or lower fluid.tau or refine "
-                    "domain.dx (both shrink dt = (tau - 1/2)/3 dx^2/nu), or soften the stiffest membrane modulus");
-      else if (margin < 5)
-        std::cout << "          warning: the membrane's fastest relaxation time is only " << margin
-                  << " dt; the explicit update may oscillate (lower fluid.tau for more margin)\n";
+                  << ms.implicit.step_response << " (stable at any S; docs/validation.md, \"Stiff membranes\")\n";
+      else if (step_number >= 2)
+        throw Error("the explicit membrane update is unstable: its step number is S = " + std::to_string(step_number) +
+                        " (the fastest membrane mode grows by |1 - S| > 1 per step)",
+                    "set [membrane] update = \"implicit\" (stable at any S), or lower fluid.tau or refine domain.dx "
+                    "(S ~ dt^2 / dx^3, dt = (tau - 1/2)/3 dx^2/nu), or soften the stiffest membrane modulus");
+      else if (step_number >= 1)
+        std::cout << "          warning: the explicit step number S = " << step_number
+                  << " is above 1; the fastest membrane mode oscillates as it decays (lower fluid.tau, or "
+                     "update = \"implicit\")\n";
       // Ca = mu gamma r / ks (validation-data.md section 1).
       const auto& v = ms.cells.front().mesh.vertices;
       const double radius = 0.5 * (v.rowwise().maxCoeff() - v.rowwise().minCoeff()).maxCoeff();

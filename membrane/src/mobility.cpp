@@ -93,4 +93,31 @@ void StepMobility::apply(const Positions& f, Positions& u) const {
   }
 }
 
+double explicit_step_number(const Membrane& membrane, const Positions& x, StepMobility& mobility, double dt) {
+  const Eigen::Index n = membrane.reference.vertex_count;
+  if (x.cols() != n)
+    throw Error("explicit step number: " + std::to_string(x.cols()) + " positions for a membrane of " +
+                    std::to_string(n) + " nodes",
+                "give the membrane's own node positions");
+  mobility.set_positions(x);
+  // A fixed, smooth-and-rough start (every mode present); 200 iterations: the error of the power
+  // iteration's estimate falls as (lambda_2 / lambda_max)^k, and 1 % is enough for a verdict.
+  Positions v(3, n), plus(3, n), minus(3, n), hv(3, n), w(3, n);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (int a = 0; a < 3; ++a) v(a, i) = std::sin(1.0 + 7.3 * static_cast<double>(i) + 2.1 * a);
+  const double h = 1e-6 * membrane.reference.mean_edge_length;
+  double lambda = 0;
+  for (int k = 0; k < 200; ++k) {
+    v /= v.norm();
+    membrane_forces(membrane, x + h * v, plus);
+    membrane_forces(membrane, x - h * v, minus);
+    hv = (minus - plus) / (2 * h);
+    mobility.apply(hv, w);
+    lambda = w.norm();
+    v = w;
+    if (!(lambda > 0)) return 0;
+  }
+  return dt * lambda;
+}
+
 }  // namespace plexus::membrane

@@ -157,7 +157,7 @@ std::string format_report(const MembraneScene& s, double viscosity, double dt) {
     const Mesh& mesh = s.cells.front().mesh;
     const StabilityMargins m = stability_margins(make_membrane(mesh, build_topology(mesh), s.moduli), viscosity, dt);
     o << "          relaxation time / dt: shear " << m.shear << ", area " << m.area << ", bending " << m.bending
-      << " (explicit Euler needs >> 1; smallest " << m.smallest() << ")\n";
+      << " (smallest " << m.smallest() << "; the explicit limit is the step number below)\n";
   }
   if (s.cells.size() > 1) {
     if (s.cell_repulsion.strength > 0)

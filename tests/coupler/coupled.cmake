@@ -20,7 +20,7 @@ plexus_test(test_contact_coupled SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_contact.
             LIBS plexus_coupled_test_support LABEL integration TIMEOUT 120)
 add_dependencies(test_contact_coupled ${PLEXUS_COUPLED_PROGRAMS})
 
-# A capsule beyond the explicit membrane update's limit: refused explicit, run implicit.
+# A capsule a hundred times stiffer in area than in shear: the implicit update against explicit Euler at a small step.
 plexus_test(test_stiff_coupled SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_stiff.cpp
             LIBS plexus_coupled_test_support LABEL integration TIMEOUT 300)
 add_dependencies(test_stiff_coupled ${PLEXUS_COUPLED_PROGRAMS})
@@ -35,3 +35,8 @@ target_compile_definitions(test_spin_up_reuse PRIVATE PLEXUS_TEST_SOURCE_DIR="${
 plexus_test(test_stiff_wall SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_stiff_wall.cpp
             LIBS plexus_coupled_test_support LABEL integration TIMEOUT 300)
 add_dependencies(test_stiff_wall ${PLEXUS_COUPLED_PROGRAMS})
+
+# The explicit membrane update's limit (the explicit step number): refused above and blows up; runs below.
+plexus_test(test_explicit_limit SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_explicit_limit.cpp
+            LIBS plexus_coupled_test_support LABEL integration TIMEOUT 300)
+add_dependencies(test_explicit_limit ${PLEXUS_COUPLED_PROGRAMS})

@@ -1,7 +1,7 @@
-// A capsule ten times stiffer in area than in shear beyond the explicit update's limit, through
-// the three processes (docs/validation.md, "Stiff membranes"): plexus check refuses the explicit
-// update, and the implicit update with the fluid's step mobility (membrane/mobility.hpp) runs and
-// reproduces the explicit run at a time step 12.5 times smaller.
+// A capsule a hundred times stiffer in area than in shear, through the three processes
+// (docs/validation.md, "Stiff membranes"): the implicit update with the fluid's step mobility
+// (membrane/mobility.hpp) reproduces the explicit run at a time step 12.5 times smaller. Where
+// plexus check refuses the explicit update, and that it blows up there: test_explicit_limit.cpp.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -71,23 +71,13 @@ constexpr int col_time = 0, col_volume = 4, col_area = 5, col_taylor = 7;
 
 }  // namespace
 
-// At tau = 0.75 (margin 0.55 dt) plexus check refuses the explicit update and names the fix.
-TEST(StiffMembrane, ExplicitUpdateBeyondItsLimitIsRefused) {
-  const fs::path dir = fresh_directory("stiff-refused");
-  const fs::path scene = write_scene(dir, scene_text("explicit", 0.75, 1.0));
-  EXPECT_NE(run({program("plexus").string(), "check", scene.string()}, dir / "check.log"), 0);
-  const std::string log = read_text(dir / "check.log");
-  EXPECT_NE(log.find("explicit membrane update is unstable"), std::string::npos) << log;
-  EXPECT_NE(log.find("update = \"implicit\""), std::string::npos) << log;
-}
-
 // The implicit update at tau = 0.75 against the explicit D(t) at tau = 0.52. The two differ by the
 // lattice's compressibility under the capsule's Laplace pressure (about 70 Pa inside against
 // rho cs^2 = 17 kPa at tau = 1), an O(dt^2) effect: measured D error at 0.2 ms +0.25 %, +1.6 %,
 // +6.0 % at tau 0.6, 0.75, 1 (quadratic in tau - 1/2), and the implicit update reproduces the
 // explicit run to 4 digits at the same dt (validation.md). Tolerance: 2.5 % + 0.001, 1.6 x the
-// estimate at tau = 0.75. Kills: ks x 1.5 (D falls by about a quarter; checked), explicit Euler
-// (refused above; run anyway it blows up).
+// estimate at tau = 0.75. Kills: ks x 1.5 (D falls by about a quarter; checked). Explicit Euler at
+// tau = 0.75 (step number 0.023) runs too and gives D = 0.1201 at 0.2 ms against the implicit 0.1203.
 TEST(StiffMembrane, ImplicitUpdateMatchesTheSmallStepExplicitRun) {
   for (double ks_factor : {1.0, 1.5}) {
     const fs::path dir = fresh_directory(ks_factor == 1.0 ? "stiff-implicit" : "stiff-implicit-ks1.5");

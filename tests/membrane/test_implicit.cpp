@@ -1,6 +1,9 @@
 // The linearly implicit membrane update (membrane/dynamics.hpp, advance_positions_implicit).
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "plexus/membrane/dynamics.hpp"
@@ -132,4 +135,60 @@ TEST(StepMobility, IsTheSymmetricGramMatrixOfTheKernels) {
   const double smooth = u.row(0).mean() / c, self = std::pow(3.0 / 8.0, 3);
   std::printf("smooth-mode response / lone-node response: %.1f\n", smooth / self);
   EXPECT_GT(smooth / self, 10.0);
+}
+
+// The explicit step number (mobility.hpp) against a dense eigen-decomposition of dt c G H on a
+// 162-node capsule (H assembled column by column from central differences of the forces, c G from
+// the mobility applied to unit vectors), and explicit Euler with the fluid modelled as its step
+// response, X+ = X + dt c G F(X): stable just below S = 2, unstable just above, as 1 - S says.
+// Kills: the factor dt dropped from the result (the step number is 1/dt too large), G replaced by its
+// diagonal (S 18 times smaller: the toy blows up at 0.95 of the limit it reports), a forward
+// difference for H v (checked at 2e-3; the tolerance is 1e-3).
+TEST(ExplicitStepNumber, IsTheLargestEigenvalueOfTheStepMap) {
+  Capsule c = capsule(3e-4, 3e-2, 2);
+  const Eigen::Index n = c.mesh.vertices.cols(), dof = 3 * n;
+  const double dx = 1e-6, rho = 1025.0, dt = 1e-7;
+  StepMobility mobility(plexus::DeltaKernel::Cosine4, dx, dt / (rho * dx * dx * dx));
+  const double s = explicit_step_number(c.membrane, c.mesh.vertices, mobility, dt);
+
+  Eigen::MatrixXd h(dof, dof), g(dof, dof);
+  const double eps = 1e-6 * c.membrane.reference.mean_edge_length;
+  Positions plus(3, n), minus(3, n), unit = Positions::Zero(3, n), column;
+  mobility.set_positions(c.mesh.vertices);
+  for (Eigen::Index k = 0; k < dof; ++k) {
+    unit.data()[k] = 1;
+    membrane_forces(c.membrane, c.mesh.vertices + eps * unit, plus);
+    membrane_forces(c.membrane, c.mesh.vertices - eps * unit, minus);
+    h.col(k) = Eigen::Map<const Eigen::VectorXd>(Positions((minus - plus) / (2 * eps)).data(), dof);
+    mobility.apply(unit, column);
+    g.col(k) = Eigen::Map<const Eigen::VectorXd>(column.data(), dof);
+    unit.data()[k] = 0;
+  }
+  const Eigen::VectorXcd eigenvalues = Eigen::EigenSolver<Eigen::MatrixXd>(dt * g * h, false).eigenvalues();
+  const double dense = eigenvalues.cwiseAbs().maxCoeff();
+  std::printf("explicit step number: power iteration %.6g, dense %.6g\n", s, dense);
+  EXPECT_NEAR(s, dense, 1e-3 * dense);
+
+  // The toy coupled step at dt scaled so that S = 1.9 and S = 2.1 (S grows as dt^2).
+  Positions x0 = c.mesh.vertices;
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (int a = 0; a < 3; ++a) x0(a, i) += 1e-4 * dx * std::sin(3.0 * static_cast<double>(i) + a);
+  for (double target : {1.9, 2.1}) {
+    const double step = dt * std::sqrt(target / s);
+    StepMobility toy(plexus::DeltaKernel::Cosine4, dx, step / (rho * dx * dx * dx));
+    Positions x = x0, f(3, n), u;
+    const double e0 = membrane_energy(c.membrane, x).total();
+    for (int k = 0; k < 400; ++k) {
+      membrane_forces(c.membrane, x, f);
+      toy.set_positions(x);
+      toy.apply(f, u);
+      advance_positions(x, u, step);
+    }
+    const double e = membrane_energy(c.membrane, x).total();
+    std::printf("S = %.1f: energy %.3e -> %.3e over 400 explicit steps\n", target, e0, e);
+    if (target < 2)
+      EXPECT_LT(e, e0) << "S = 1.9 must decay";
+    else
+      EXPECT_FALSE(e < 10 * e0) << "S = 2.1 must grow";
+  }
 }

@@ -38,8 +38,10 @@ ImplicitStepResult advance_positions_implicit(const Membrane& membrane, Position
 // Membrane relaxation time of each term over dt, with l the mean reference edge length and mu
 // the viscosity of the surrounding fluid (validation-data.md §8):
 //   shear mu l / Gs,  area mu l / K (K of the shear law plus kAl + kAt),  bending mu l^3 / kb.
-// A term that is switched off has an infinite margin. Below about 1 the explicit update is
-// unstable; the coupler should refuse well before that (smallest() < 10 is a warning sign).
+// A term that is switched off has an infinite margin. These are the Stokes-drag time scales of the
+// membrane, not its explicit limit: within one step the fluid answers inertially, and the stability
+// map ran explicit Euler stably down to margin 0.009 (docs/validation.md, "Stability map"); the limit
+// is the explicit step number of mobility.hpp.
 struct StabilityMargins {
   double shear = 0, area = 0, bending = 0;
   double smallest() const;

@@ -43,4 +43,13 @@ class StepMobility {
   mutable std::vector<double> grid_;  // 3 components per local cell
 };
 
+// The explicit update's step number in the inertial regime of the coupled step (docs/validation.md,
+// "Stability map"): within one step the fluid answers node forces by u = c G F (above), so explicit
+// Euler multiplies a small displacement v about x by (I - dt c G H), H = -dF/dX the membrane's
+// stiffness. G H is similar to the symmetric G^1/2 H G^1/2, so its eigenvalues are real, and where H is
+// positive semi-definite (a stress-free x) they lie in [0, lambda_max]. Returns dt c lambda_max (the
+// mobility holds c), by power iteration with H v from a central difference of the forces; explicit
+// Euler of that mode alone is stable below 2. Throws plexus::Error if x does not match the membrane.
+double explicit_step_number(const Membrane& membrane, const Positions& x, StepMobility& mobility, double dt);
+
 }  // namespace plexus::membrane
