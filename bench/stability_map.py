@@ -85,15 +85,55 @@ every = {every}
 """
 
 
+# The seed's own cell (issue 11's scenes): the probe channel of tests/coupler/test_stiff_wall.cpp, 40 x 16 x
+# 6 um, walls on y and z, inlet peak 60 um/s, the seed's moduli (ka/ks = 100) and cell, 162 nodes, on the axis.
+ZEBRAFISH_TAUS = [1.4, 1.6, 1.8, 1.9, 2.0, 2.2, 2.6]
+ZEBRAFISH_SCENE = """[scene]
+name = "stability-map-zebrafish"
+[domain]
+dx = "1 um"
+size = ["40 um", "16 um", "6 um"]
+[geometry]
+shape = "box"
+[boundaries]
+x = "inlet-outlet"
+y = "walls"
+z = "walls"
+peak_velocity = "60 um/s"
+[fluid]
+lattice = "D3Q19"
+collision = "TRT"
+density = "1025 kg/m^3"
+viscosity = "1.2 mPa*s"
+tau = {tau}
+ibm_kernel = "{kernel}"
+[membrane]
+law = "skalak"
+parameters = "seed"
+update = "{update}"
+[[cells]]
+shape = "zebrafish"
+subdivisions = 2
+center = ["20 um", "8 um", "3 um"]
+[time]
+steps = {steps}
+[output]
+every = {every}
+"""
+
+
 def check(bin_dir, scene):
     p = subprocess.run([os.path.join(bin_dir, "plexus"), "check", scene], capture_output=True, text=True)
     text = p.stdout + p.stderr
     verdict = "refuse" if p.returncode != 0 else ("warn" if "warning:" in text else "accept")
-    m = re.search(r"relaxation time / dt: shear (\S+), area (\S+), bending (\S+).*smallest (\S+?)\)", text)
+    m = re.search(r"relaxation time / dt: shear (\S+), area (\S+), bending (\S+).*smallest ([^;)\s]+)", text)
     mach = re.search(r"Ma = (\S+)", text)
     dt = re.search(r"dt = (\S+) s", text)
-    return dict(verdict=verdict, margin_shear=float(m.group(1)), margin_area=float(m.group(2)),
-                margin=float(m.group(4)), mach=float(mach.group(1)), dt=float(dt.group(1)), check_text=text)
+    step_number = re.search(r"explicit step number S = (\S+)", text)
+    ca = re.search(r"Ca = (\S+) \(mu gamma", text)
+    return dict(ca=float(ca.group(1)), verdict=verdict, margin_shear=float(m.group(1)), margin_area=float(m.group(2)),
+                margin=float(m.group(4)), mach=float(mach.group(1)), dt=float(dt.group(1)),
+                step_number=float(step_number.group(1)), check_text=text)
 
 
 def run(bin_dir, scene_text, work, timeout):
@@ -171,11 +211,15 @@ def analyse(work, dt, steps, codes):
                 steps_done=last_step, max_D=max_d, max_volume_drift=max_dv, max_area_drift=max_da)
 
 
-def point(bin_dir, tmp, tau, ratio, ca, update, kernel, steps, timeout):
-    ks = MU * GAMMA * RADIUS / ca
-    text = SCENE.format(wall_mm_s=WALL * 1e3, tau=tau, kernel=kernel, ks_mN=ks * 1e3, ka_mN=ratio * ks * 1e3,
-                        update=update, steps=steps, every=max(1, steps // 40))
-    name = "tau%g_ratio%g_ca%g_%s_%s" % (tau, ratio, ca, update, kernel)
+def point(bin_dir, tmp, cell, tau, ratio, ca, update, kernel, steps, timeout):
+    if cell == "capsule":
+        ks = MU * GAMMA * RADIUS / ca
+        text = SCENE.format(wall_mm_s=WALL * 1e3, tau=tau, kernel=kernel, ks_mN=ks * 1e3, ka_mN=ratio * ks * 1e3,
+                            update=update, steps=steps, every=max(1, steps // 40))
+    else:  # the seed's zebrafish cell and moduli: ks = 0.75 mN/m, ka = 75 mN/m
+        ks = 0.75e-3
+        text = ZEBRAFISH_SCENE.format(tau=tau, kernel=kernel, update=update, steps=steps, every=max(1, steps // 40))
+    name = "%s_tau%g_ratio%g_ca%g_%s_%s" % (cell, tau, ratio, ca, update, kernel)
     work = os.path.join(tmp, name)
     os.makedirs(work + "-check")
     scene = os.path.join(work + "-check", "scene.toml")
@@ -184,17 +228,18 @@ def point(bin_dir, tmp, tau, ratio, ca, update, kernel, steps, timeout):
     c = check(bin_dir, scene)
     codes, wall = run(bin_dir, text, work, timeout)
     a = analyse(work, c["dt"], steps, codes)
-    row = dict(update=update, kernel=kernel, tau=tau, ka_over_ks=ratio, Ca=ca, ks_mN_m=ks * 1e3,
+    row = dict(cell=cell, update=update, kernel=kernel, tau=tau, ka_over_ks=ratio, Ca=c["ca"], ks_mN_m=ks * 1e3,
                ka_mN_m=ratio * ks * 1e3, dt_s=c["dt"], mach=c["mach"], margin_shear=c["margin_shear"],
-               margin_area=c["margin_area"], margin=c["margin"], verdict=c["verdict"], steps=steps, wall_s=round(wall, 1))
+               margin_area=c["margin_area"], margin=c["margin"], step_number=c["step_number"], verdict=c["verdict"],
+               steps=steps, wall_s=round(wall, 1))
     row.update(a)
     if not a["stable"]:  # keep the scene and logs of every failure
         keep = os.path.join(tmp, "failed")
         os.makedirs(keep, exist_ok=True)
         shutil.copytree(work, os.path.join(keep, name), ignore=shutil.ignore_patterns("*.h5", "*.sock"))
     shutil.rmtree(work, ignore_errors=True)
-    print("%-8s %-7s tau %-4g ka/ks %-3g Ca %-5g margin %8.3g  check %-6s  %s%s  (%.0f s)" %
-          (update, kernel, tau, ratio, ca, c["margin"], c["verdict"], "stable" if a["stable"] else "UNSTABLE",
+    print("%-9s %-8s %-7s tau %-4g ka/ks %-3g Ca %-7.3g S %8.3g  check %-6s  %s%s  (%.0f s)" %
+          (cell, update, kernel, tau, ratio, c["ca"], c["step_number"], c["verdict"], "stable" if a["stable"] else "UNSTABLE",
            "" if a["stable"] else " at step %s: %s" % (a["fail_step"], a["reason"]), wall), flush=True)
     return row
 
@@ -212,10 +257,13 @@ def plot(rows, path):
                 if r["update"] != update or r["ka_over_ks"] != ratio:
                     continue
                 x = r["tau"] * (1.06 if r["kernel"] == "peskin4" else 1.0)
-                ax.scatter(x, r["margin"], marker="o" if r["stable"] else "X", s=70 if r["stable"] else 110,
+                zf = r["cell"] == "zebrafish"
+                ax.scatter(x, r["step_number"], marker=("D" if zf else "o") if r["stable"] else "X",
+                           s=(45 if zf else 70) if r["stable"] else 110,
                            facecolors=colour[r["verdict"]] if r["kernel"] == "cosine4" else "none",
-                           edgecolors=colour[r["verdict"]] if r["kernel"] == "peskin4" else "k", linewidths=1.2)
-            for y, ls in ((1, "-"), (5, "--"), (0.5, ":")):
+                           edgecolors=colour[r["verdict"]] if r["kernel"] == "peskin4" else ("b" if zf else "k"),
+                           linewidths=1.2)
+            for y, ls in ((2, "-"), (1, "--")):
                 ax.axhline(y, color="grey", ls=ls, lw=0.8)
             ax.set_xscale("log")
             ax.set_xticks(TAUS, ["%g" % t for t in TAUS])
@@ -225,15 +273,16 @@ def plot(rows, path):
             if i == 1:
                 ax.set_xlabel("tau")
             if j == 0:
-                ax.set_ylabel("explicit margin (relaxation time / dt)")
+                ax.set_ylabel("explicit step number S")
     from matplotlib.lines import Line2D
     handles = [Line2D([], [], marker="o", ls="", color=c, label="check: " + v) for v, c in colour.items()]
     handles += [Line2D([], [], marker="o", ls="", mfc="w", mec="k", label="stable over the run"),
                 Line2D([], [], marker="X", ls="", mfc="w", mec="k", label="blew up"),
+                Line2D([], [], marker="D", ls="", mfc="w", mec="b", label="seed's zebrafish cell"),
                 Line2D([], [], marker="o", ls="", mfc="none", mec="tab:red", label="peskin4 (one point)")]
-    fig.legend(handles=handles, loc="lower center", ncol=6)
-    fig.suptitle("Capsule in shear, %d steps per point: grey lines at margin 5 (warn), 1 (refuse), 0.5 "
-                 "(explicit Euler's limit |1 - 1/m| = 1); Ca at each tau from top (0.1) to bottom (1e-3)"
+    fig.legend(handles=handles, loc="lower center", ncol=7)
+    fig.suptitle("Capsule in shear (circles) and the seed's cell in a channel (diamonds), %d steps per point: "
+                 "grey lines at S = 2 (check refuses explicit Euler) and 1 (warns); the implicit update runs at any S"
                  % rows[0]["steps"], fontsize=9)
     fig.tight_layout(rect=(0, 0.06, 1, 0.96))
     os.makedirs(os.path.dirname(path), exist_ok=True)
@@ -254,7 +303,7 @@ def main():
         with open(args.csv) as f:
             rows = list(csv.DictReader(f))
         for r in rows:
-            for k in ("tau", "Ca", "ka_mN_m", "dt_s", "mach", "margin"):
+            for k in ("tau", "Ca", "ka_mN_m", "dt_s", "mach", "margin", "step_number"):
                 r[k] = float(r[k])
             r["ka_over_ks"], r["steps"] = int(r["ka_over_ks"]), int(r["steps"])
             r["stable"] = r["stable"] == "True"
@@ -262,21 +311,12 @@ def main():
     tmp = tempfile.mkdtemp(prefix="plexus-stability-")
     print("runs in %s (failed runs' logs kept in %s/failed); wall speed %g mm/s, gamma = %.0f 1/s, %d steps per run"
           % (tmp, tmp, WALL * 1e3, GAMMA, args.steps))
-    points = [(t, r, c, "explicit", "cosine4") for t in TAUS for r in RATIOS for c in CAS]
-    # The implicit update where the explicit one is refused or warned about: margins from the check alone.
-    probe = os.path.join(tmp, "probe")
-    os.makedirs(probe)
-    for t in TAUS:
-        for r in RATIOS:
-            for c in CAS:
-                ks = MU * GAMMA * RADIUS / c
-                s = os.path.join(probe, "s.toml")
-                with open(s, "w") as f:
-                    f.write(SCENE.format(wall_mm_s=WALL * 1e3, tau=t, kernel="cosine4", ks_mN=ks * 1e3,
-                                         ka_mN=r * ks * 1e3, update="explicit", steps=args.steps, every=1))
-                if check(args.bin, s)["margin"] < 5:
-                    points.append((t, r, c, "implicit", "cosine4"))
-    points += [KERNEL_POINT + (u, "peskin4") for u in ("explicit", "implicit")]
+    # Both updates at every capsule point, and the kernel at one point near the limit; the seed's cell with
+    # both updates over tau across its limit (S = 2 between tau 1.8 and 1.9).
+    points = [("capsule", t, r, c, u, "cosine4") for u in ("explicit", "implicit") for t in TAUS for r in RATIOS
+              for c in CAS]
+    points += [("capsule",) + KERNEL_POINT + (u, "peskin4") for u in ("explicit", "implicit")]
+    points += [("zebrafish", t, 100, 0, u, "cosine4") for u in ("explicit", "implicit") for t in ZEBRAFISH_TAUS]
     start = time.time()
     with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
         rows = list(pool.map(lambda p: point(args.bin, tmp, *p, args.steps, args.timeout), points))
@@ -288,8 +328,8 @@ def summarise(rows, args):
     # The membrane's area stiffness against the fluid's inertia within one step (lattice units).
     for r in rows:
         r["inertia_number"] = r["ka_mN_m"] * 1e-3 * r["dt_s"] ** 2 / (RHO * DX ** 3)
-    fields = ["update", "kernel", "tau", "ka_over_ks", "Ca", "ks_mN_m", "ka_mN_m", "dt_s", "mach", "margin_shear",
-              "margin_area", "margin", "inertia_number", "verdict", "steps", "stable", "reason", "fail_step", "steps_done", "max_D",
+    fields = ["cell", "update", "kernel", "tau", "ka_over_ks", "Ca", "ks_mN_m", "ka_mN_m", "dt_s", "mach", "margin_shear",
+              "margin_area", "margin", "step_number", "inertia_number", "verdict", "steps", "stable", "reason", "fail_step", "steps_done", "max_D",
               "max_volume_drift", "max_area_drift", "wall_s"]
     os.makedirs(os.path.dirname(args.csv), exist_ok=True)
     with open(args.csv, "w", newline="") as f:
@@ -307,8 +347,8 @@ def summarise(rows, args):
     print("\nagreement: of %d points that blew up, plexus check refused %d" % (len(blew), len(refused)))
     for r in blew:
         if r["verdict"] != "refuse":
-            print("  NOT refused: %s %s tau %g ka/ks %g Ca %g margin %.3g (check %s), failed at step %s: %s"
-                  % (r["update"], r["kernel"], r["tau"], r["ka_over_ks"], r["Ca"], r["margin"], r["verdict"],
+            print("  NOT refused: %s %s %s tau %g ka/ks %g Ca %.3g S %.3g (check %s), failed at step %s: %s"
+                  % (r["cell"], r["update"], r["kernel"], r["tau"], r["ka_over_ks"], r["Ca"], r["step_number"], r["verdict"],
                      r["fail_step"], r["reason"]))
     print("of %d points that ran stably, plexus check accepted %d (%.0f %%; warnings count as accepted)"
           % (len(ran), len(accepted), 100.0 * len(accepted) / max(1, len(ran))))
@@ -318,18 +358,15 @@ def summarise(rows, args):
         100.0 * sum(r["verdict"] != "refuse" for r in ex_ran) / max(1, len(ex_ran))))
     for r in ran:
         if r["verdict"] == "refuse":
-            print("  refused but stable: %s %s tau %g ka/ks %g Ca %g margin %.3g, ka dt^2/(rho dx^3) = %.3g" %
-                  (r["update"], r["kernel"], r["tau"], r["ka_over_ks"], r["Ca"], r["margin"], r["inertia_number"]))
+            print("  refused but stable: %s %s %s tau %g ka/ks %g Ca %.3g S %.3g" %
+                  (r["cell"], r["update"], r["kernel"], r["tau"], r["ka_over_ks"], r["Ca"], r["step_number"]))
     ex = [r for r in rows if r["update"] == "explicit"]
-    for tau in TAUS:
-        s = [r["margin"] for r in ex if r["tau"] == tau and r["stable"]]
-        u = [r["margin"] for r in ex if r["tau"] == tau and not r["stable"]]
-        print("explicit, tau %g: smallest stable margin %s, largest unstable margin %s" %
-              (tau, "%.3g" % min(s) if s else "-", "%.3g" % max(u) if u else "-"))
-    s = [r["inertia_number"] for r in ex if r["stable"]]
-    u = [r["inertia_number"] for r in ex if not r["stable"]]
-    print("explicit, all tau: ka dt^2/(rho dx^3) largest stable %.3g, smallest unstable %s" %
-          (max(s), "%.3g" % min(u) if u else "-"))
+    for cell in ("capsule", "zebrafish"):
+        s = [r["step_number"] for r in ex if r["cell"] == cell and r["stable"]]
+        u = [r["step_number"] for r in ex if r["cell"] == cell and not r["stable"]]
+        m = [r["margin"] for r in ex if r["cell"] == cell and r["stable"]]
+        print("explicit, %s: step number S largest stable %s, smallest unstable %s; smallest stable margin %s" %
+              (cell, "%.3g" % max(s) if s else "-", "%.3g" % min(u) if u else "-", "%.3g" % min(m) if m else "-"))
     imp = [r for r in rows if r["update"] == "implicit"]
     print("implicit update: %d of %d points stable" % (sum(r["stable"] for r in imp), len(imp)))
     print("wrote %s and %s" % (args.csv, args.png))
