@@ -11,6 +11,11 @@ ConfigNode::ConfigNode(const toml::table& table, std::string path)
 
 bool ConfigNode::has(const std::string& key) const { return table_->contains(key); }
 
+bool ConfigNode::has_string(const std::string& key) const {
+  const toml::node* n = table_->get(key);
+  return n && n->is_string();
+}
+
 std::vector<std::string> ConfigNode::keys() const {
   std::vector<std::string> out;
   for (const auto& [k, v] : *table_) out.emplace_back(k.str());

@@ -46,7 +46,8 @@ struct Setup {
   Program coupler;
   zmq::context_t ctx;
   RawPeer fluid;
-  explicit Setup(const Target& t) : coupler(start(t)), fluid(RawPeer::dealer(ctx, endpoint_of(t), "fluid")) {}
+  explicit Setup(const Target& t, const std::string& coupling = "")
+      : coupler(start(t, coupling)), fluid(RawPeer::dealer(ctx, endpoint_of(t), "fluid")) {}
 };
 
 // HELLO, WELCOME and CONFIG.
@@ -66,15 +67,17 @@ void to_first_step(RawPeer& f) {
   f.expect(MessageType::step, 10s, "after CONFIG");
 }
 
-// Answers STEP n with STEP_DONE n+1 until BYE, checking step numbers and times t_n = n dt.
-void serve_to_bye(RawPeer& f, std::uint64_t from) {
+// Answers STEP n with STEP_DONE n+1 until BYE, checking step numbers and times t_n = n dt
+// (dt the coupling step: the fluid's dt_max times the exchange interval).
+void serve_to_bye(RawPeer& f, std::uint64_t from, double step_dt = dt) {
   for (std::uint64_t n = from; n < steps; ++n) {
     const protocol::Message s = f.expect(MessageType::step, 10s, "for step " + std::to_string(n));
     if (s.header.step != n) throw Fail("STEP carries step " + std::to_string(s.header.step) + ", expected " + std::to_string(n));
-    if (s.header.time != static_cast<double>(n) * dt || s.header.dt != dt)
+    if (s.header.time != static_cast<double>(n) * step_dt || s.header.dt != step_dt)
       throw Fail("STEP " + std::to_string(n) + " has t = " + std::to_string(s.header.time) + " s, dt = " +
-                 std::to_string(s.header.dt) + " s; expected t = n dt with the fluid's dt_max");
-    f.send(protocol::make_step_done(n + 1, static_cast<double>(n + 1) * dt));
+                 std::to_string(s.header.dt) + " s; expected t = n dt with dt = " + std::to_string(step_dt) +
+                 " s (the fluid's dt_max times the exchange interval)");
+    f.send(protocol::make_step_done(n + 1, static_cast<double>(n + 1) * step_dt));
   }
   f.expect(MessageType::bye, 10s, "after the last STEP_DONE");
   f.send(protocol::make_bye("done"));
@@ -249,6 +252,27 @@ std::vector<NamedCase> coupler_cases() {
            throw Fail("WELCOME does not confirm the streamed steps the HELLO listed (key streamed_steps)");
          s.fluid.send(config());
          runs_to_end(s.fluid, s.coupler, "the end of the run");
+         return true;
+       }},
+      // exchange_interval = 4 in the scene (docs/protocol.md 4.2.2): a fluid listing the capability is
+      // granted it in WELCOME and stepped by 4 dt_max; one that does not list it gets no key and dt_max.
+      {"exchange-interval",
+       [](const Target& t) {
+         for (const bool listed : {true, false}) {
+           Setup s(t, "exchange_interval = 4\n");
+           std::vector<std::string> caps{"output", "checkpoint"};
+           if (listed) caps.emplace_back(protocol::exchange_interval);
+           s.fluid.send(protocol::make_hello({"fluid", "plexus-conform", caps}));
+           const protocol::Message w = s.fluid.expect(MessageType::welcome, 15s, "after HELLO");
+           const std::int64_t k = protocol::read_welcome(w).exchange_interval;
+           if (k != (listed ? 4 : 1))
+             throw Fail("WELCOME grants exchange_interval = " + std::to_string(k) + " to a fluid that " +
+                        (listed ? "lists the capability (scene: 4)" : "does not list it (must be absent, 1)"));
+           s.fluid.send(config());
+           serve_to_bye(s.fluid, 0, listed ? 4 * dt : dt);
+           expect_exit(s.coupler, true, 10s, "the end of the run");
+           std::filesystem::remove_all(t.work / "run");
+         }
          return true;
        }},
       {"version-major-refused",

@@ -164,6 +164,36 @@ void abort_ends_it(RawPeer& c, Program& p) {
   expect_output_names(p, {"coupler"});
 }
 
+// The exchange interval (docs/protocol.md 4.2.2, 1.2): a participant whose HELLO lists the capability
+// gets exchange_interval = 3 in WELCOME and must take STEP with dt = 3 x its dt_max (answering
+// STEP_DONE at t = 3 dt_max) and refuse a STEP with its plain dt_max (ERROR bad_value); one that does
+// not list it must refuse the WELCOME (ERROR bad_value) and exit non-zero.
+void exchange_interval(Setup& s, const Target& t) {
+  RawPeer& c = s.coupler;
+  const protocol::Hello hello = protocol::read_hello(c.expect(MessageType::hello, 15s, "after start (HELLO)"));
+  const bool announced =
+      std::ranges::find(hello.capabilities, protocol::exchange_interval) != hello.capabilities.end();
+  protocol::Message w = welcome_for(t).message();
+  w.map.set_integer("exchange_interval", 3);
+  c.send(w);
+  if (!announced) {
+    const protocol::ErrorReport r =
+        protocol::read_error(c.expect(MessageType::error, 15s, "after a WELCOME granting an unlisted exchange_interval"));
+    if (r.fault != "bad_value") throw Fail("ERROR names the fault '" + r.fault + "', not bad_value");
+    if (r.got.find("exchange_interval") == std::string::npos) throw Fail("ERROR does not name exchange_interval: " + r.got);
+    expect_exit(s.program, false, 10s, "a refused WELCOME");
+    return;
+  }
+  const protocol::ConfigAccepted cfg = protocol::read_config(c.expect(MessageType::config, 30s, "after WELCOME"));
+  const double dt = cfg.dt_max > 0 ? cfg.dt_max : 1e-7;
+  step(c, t, 0, 3 * dt);
+  c.send(protocol::make_step(1, 3 * dt, dt));
+  const protocol::ErrorReport r =
+      protocol::read_error(c.expect(MessageType::error, 15s, "after a STEP of dt_max instead of 3 dt_max"));
+  if (r.fault != "bad_value") throw Fail("ERROR names the fault '" + r.fault + "', not bad_value");
+  abort_ends_it(c, s.program);
+}
+
 // A well-formed STEP, mangled, must be answered with ERROR naming its fault.
 Case refused(const Malformed& frame) {
   return [frame](const Target& t) {
@@ -307,6 +337,12 @@ std::vector<NamedCase> participant_cases() {
          const bool applies = streamed_steps(s.coupler, t, 3);
          bye(s.coupler, s.program);
          return applies;
+       }},
+      {"exchange-interval",
+       [](const Target& t) {
+         Setup s(t);
+         exchange_interval(s, t);
+         return true;
        }},
   };
   append(cases, failure_cases(refused, peer_lost, session + 1, 7));

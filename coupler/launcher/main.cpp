@@ -238,7 +238,23 @@ void spin_up(const fs::path& scene_path, const fs::path& out) {
 // Validates every section of the scene (what each participant will read) and prints the numbers.
 // For a mask scene, prints what the segmentation did and, if mask_out is given, writes the
 // segmented section there (fluid white) for the user to compare with the image.
-int check(const fs::path& scene_path, const fs::path& mask_out = {}) {
+// The step number of an exchange every k fluid steps, from that of one step (mobility.hpp): a force
+// held for k steps gives its nodes the momentum of k steps, and the mean velocity over them is
+// (k + 1)/2 times that of one step (inertially, before viscosity spreads it: an upper bound),
+// which the membrane applies over k dt. docs/protocol.md 4.2.2, docs/validation.md.
+double exchange_step_number(double step_number, std::int64_t k) { return step_number * double(k) * double(k + 1) / 2; }
+
+// exchange_interval = "auto": the largest k up to 64 whose step number stays at or below 1/2, where
+// explicit Euler damps the fastest membrane mode monotonically by at least half per exchange.
+std::int64_t auto_exchange_interval(double step_number) {
+  std::int64_t k = 1;
+  while (k < 64 && exchange_step_number(step_number, k + 1) <= 0.5) ++k;
+  return k;
+}
+
+// Prints what the scene runs at and refuses what cannot run; `exchange_interval` (if given)
+// receives the fluid steps per exchange, "auto" resolved.
+int check(const fs::path& scene_path, const fs::path& mask_out = {}, std::int64_t* exchange_interval = nullptr) {
   const ConfigDocument doc = load_config_file(scene_path.string());
   ConfigNode root(doc.root, "");
   const fs::path dir = scene_path.parent_path();
@@ -246,6 +262,7 @@ int check(const fs::path& scene_path, const fs::path& mask_out = {}) {
   for (const char* role : {"fluid", "membrane"}) coupler::attached_files(doc.root, role);  // refuses paths outside
   std::cout << "scene: " << (cs.name.empty() ? scene_path.stem().string() : cs.name) << "\n";
   double dt = 0, viscosity = 0, gamma = 0;
+  std::int64_t k = cs.exchange_interval;  // fluid steps per exchange, "auto" resolved below
   fluid::Geometry g;
   fluid::FluidScene fs_;
   if (cs.has_fluid) {
@@ -285,6 +302,12 @@ int check(const fs::path& scene_path, const fs::path& mask_out = {}) {
     membrane::MembraneScene ms = membrane::read_membrane_scene(membrane_root, dir);
     if (cs.has_fluid) {
       std::cout << membrane::format_report(ms, viscosity, dt);
+      // Ca = mu gamma r / ks (validation-data.md section 1).
+      const auto& v = ms.cells.front().mesh.vertices;
+      const double radius = 0.5 * (v.rowwise().maxCoeff() - v.rowwise().minCoeff()).maxCoeff();
+      std::cout << "          Ca = " << viscosity * gamma * radius / ms.moduli.ks << " (mu gamma r / ks, gamma = "
+                << gamma << " 1/s, r = " << radius * 1e6 << " um), Re_p = " << fs_.density * gamma * radius * radius / viscosity
+                << " (rho gamma r^2 / mu)\n";
       // Explicit Euler multiplies the fastest mode of the coupled step by 1 - S, S the explicit step
       // number (mobility.hpp): refuse at S >= 2, warn at S >= 1 (the mode oscillates as it decays).
       // On the stability map every run up to S = 1.66 was stable and every run from 2.25 blew up; the
@@ -296,24 +319,26 @@ int check(const fs::path& scene_path, const fs::path& mask_out = {}) {
       const double step_number = membrane::explicit_step_number(cell, mesh.vertices, step_mobility, dt);
       std::cout << "          explicit step number S = " << step_number
                 << " (dt^2 lambda_max(G H) / (rho dx^3); explicit Euler is stable below 2)\n";
+      k = cs.exchange_interval_auto ? auto_exchange_interval(step_number) : cs.exchange_interval;
+      const double s_k = exchange_step_number(step_number, k);
+      if (k > 1 || cs.exchange_interval_auto)
+        std::cout << "          exchange every " << k << " fluid steps" << (cs.exchange_interval_auto ? " (auto)" : "")
+                  << ": step number of an exchange S_" << k << " = " << s_k << " (k (k+1)/2 S; auto: the largest k <= 64 "
+                  << "with S_k <= 0.5)\n";
+      const std::string at = k > 1 ? "S_" + std::to_string(k) : "S";
       if (ms.implicit.step_response > 0)
         std::cout << "          implicit membrane update: the fluid's step mobility, beta = "
                   << ms.implicit.step_response << " (stable at any S; docs/validation.md, \"Stiff membranes\")\n";
-      else if (step_number >= 2)
-        throw Error("the explicit membrane update is unstable: its step number is S = " + std::to_string(step_number) +
-                        " (the fastest membrane mode grows by |1 - S| > 1 per step)",
-                    "set [membrane] update = \"implicit\" (stable at any S), or lower fluid.tau or refine domain.dx "
-                    "(S ~ dt^2 / dx^3, dt = (tau - 1/2)/3 dx^2/nu), or soften the stiffest membrane modulus");
-      else if (step_number >= 1)
-        std::cout << "          warning: the explicit step number S = " << step_number
+      else if (s_k >= 2)
+        throw Error("the explicit membrane update is unstable: its step number is " + at + " = " + std::to_string(s_k) +
+                        " (the fastest membrane mode grows by |1 - S| > 1 per " + (k > 1 ? "exchange" : "step") + ")",
+                    std::string(k > 1 ? "lower [coupling] exchange_interval (or set it to \"auto\"), or " : "") +
+                        "set [membrane] update = \"implicit\" (stable at any S), or lower fluid.tau or refine domain.dx "
+                        "(S ~ dt^2 / dx^3, dt = (tau - 1/2)/3 dx^2/nu), or soften the stiffest membrane modulus");
+      else if (s_k >= 1)
+        std::cout << "          warning: the explicit step number " << at << " = " << s_k
                   << " is above 1; the fastest membrane mode oscillates as it decays (lower fluid.tau, or "
                      "update = \"implicit\")\n";
-      // Ca = mu gamma r / ks (validation-data.md section 1).
-      const auto& v = ms.cells.front().mesh.vertices;
-      const double radius = 0.5 * (v.rowwise().maxCoeff() - v.rowwise().minCoeff()).maxCoeff();
-      std::cout << "          Ca = " << viscosity * gamma * radius / ms.moduli.ks << " (mu gamma r / ks, gamma = "
-                << gamma << " 1/s, r = " << radius * 1e6 << " um), Re_p = " << fs_.density * gamma * radius * radius / viscosity
-                << " (rho gamma r^2 / mu)\n";
       if (fs_.wall_strength_si > 0)
         std::cout << "contact: cell-wall repulsion within " << fs_.wall_range_si * 1e6 << " um of walls, strength "
                   << fs_.wall_strength_si * 1e12 << " pN" << (fs_.wall_defaults ? " (defaults: dx, 6 pi mu dx U)" : "")
@@ -328,8 +353,11 @@ int check(const fs::path& scene_path, const fs::path& mask_out = {}) {
     }
   }
   if (cs.duration && dt > 0)
-    std::cout << "time: " << *cs.duration << " s = " << std::llround(*cs.duration / dt) << " steps\n";
+    std::cout << "time: " << *cs.duration << " s = " << std::llround(*cs.duration / dt) << " steps"
+              << (k > 1 ? ", " + std::to_string(std::llround(*cs.duration / (dt * double(k)))) + " exchanges" : "")
+              << "\n";
   std::cout << "check: ok\n";
+  if (exchange_interval) *exchange_interval = k;
   return 0;
 }
 
@@ -366,8 +394,9 @@ int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string 
   }
   // The numbers the run goes at, and a refusal before anything starts; a mask scene's segmented
   // section goes to DIR/geometry_mask.png.
+  std::int64_t exchange_interval = 1;
   try {
-    check(scene_path, restart.empty() ? out / "geometry_mask.png" : fs::path());
+    check(scene_path, restart.empty() ? out / "geometry_mask.png" : fs::path(), &exchange_interval);
   } catch (...) {
     std::error_code ignored;
     if (created) fs::remove(out, ignored);  // a refused scene leaves no run directory (if still empty)
@@ -423,6 +452,9 @@ int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string 
   std::vector<std::string> coupler_args{find_program("plexus-coupler").string(), "--scene",
                                         fs::absolute(scene_path).string(), "--out", out.string(), "--endpoint", endpoint};
   if (!restart.empty()) coupler_args.push_back("--restart");
+  if (cs.exchange_interval_auto)
+    for (const std::string& a : {std::string("--exchange-interval"), std::to_string(exchange_interval)})
+      coupler_args.push_back(a);
   std::vector<std::string> fluid_args, membrane_args;
   if (cs.has_fluid) fluid_args = participant_args("plexus-fluid", cs.fluid_key, "fluid_key");
   if (cs.has_cells) membrane_args = participant_args("plexus-membrane", cs.membrane_key, "membrane_key");

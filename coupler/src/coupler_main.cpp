@@ -49,6 +49,11 @@ int main(int argc, char** argv) {
   app.add_option("--run-dir-mode", dir_mode,
                  "mode of the run directory when the coupler creates it (its log holds the session id)")
       ->capture_default_str();
+  std::int64_t exchange_interval = 0;
+  app.add_option("--exchange-interval", exchange_interval,
+                 "fluid steps per exchange with the membranes (overrides [coupling] exchange_interval; plexus run "
+                 "passes the one it chose for \"auto\")")
+      ->check(CLI::Range(1, 1000));
   CLI11_PARSE(app, argc, argv);
 
   std::unique_ptr<coupler::StepLoop> loop;
@@ -93,6 +98,10 @@ int main(int argc, char** argv) {
     settings.restart = restart;
     settings.max_frame_bytes = scene.max_frame_bytes;
     settings.scene_sha256 = io::sha256_file(scene_path);
+    settings.exchange_interval = exchange_interval > 0 ? exchange_interval : scene.exchange_interval;
+    if (exchange_interval == 0 && scene.exchange_interval_auto)
+      std::cout << "coupler: exchange_interval = \"auto\" is chosen by plexus run; started alone, the coupler "
+                   "exchanges every step (give --exchange-interval N)\n";
     // Attachment bytes must outlive the handshake: they are sent borrowed (a deque keeps them in place).
     std::deque<std::vector<char>> attachment_bytes;
     auto plan = [&](const std::string& role, const std::string& part) {

@@ -112,6 +112,14 @@ CouplerScene read_coupler_scene(ConfigNode& root, const std::filesystem::path& s
     c->require_range("connect_timeout", s.connect_timeout, 0.1, 3600, "give e.g. connect_timeout = \"30 s\"");
     c->require_range("heartbeat", s.heartbeat, 0.01, 60, "give e.g. heartbeat = \"1 s\"");
     if (c->has("max_frame")) s.max_frame_bytes = parse_frame_size(*c, c->string("max_frame"));
+    if (c->has_string("exchange_interval")) {
+      c->choice("exchange_interval", {"auto"});
+      s.exchange_interval_auto = true;
+    } else {
+      s.exchange_interval = c->integer_or("exchange_interval", 1);
+      c->require_range("exchange_interval", double(s.exchange_interval), 1, 1000,  // protocol::max_exchange_interval
+                       "give the fluid steps per exchange with the membranes, e.g. exchange_interval = 4, or \"auto\"");
+    }
     s.curve = c->boolean_or("curve", false);
     if (s.curve) {
       s.server_key = scene_dir / c->string("server_key");

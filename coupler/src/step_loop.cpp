@@ -202,8 +202,20 @@ void StepLoop::admit(const transport::Received& received, std::map<std::string, 
   }
   const bool streamed = std::ranges::find(hello.capabilities, protocol::streamed_steps) != hello.capabilities.end();
   if (streamed) streamed_.insert(received.from);
-  protocol::Message welcome = protocol::make_welcome(
-      {settings_.session, it->second->config, "SI", streamed}, it->second->attachments);
+  protocol::Welcome granted{settings_.session, it->second->config, "SI", streamed};
+  if (received.from == "fluid" && settings_.exchange_interval > 1) {
+    const bool can_hold =
+        std::ranges::find(hello.capabilities, protocol::exchange_interval) != hello.capabilities.end();
+    exchange_interval_ = can_hold ? settings_.exchange_interval : 1;
+    granted.exchange_interval = exchange_interval_;
+    std::cout << "coupler: " << (can_hold ? "exchanging with the membranes every " + std::to_string(exchange_interval_) +
+                                                " fluid steps (exchange_interval)"
+                                          : "warning: the fluid does not list the capability exchange_interval; "
+                                            "exchanging every step instead of every " +
+                                                std::to_string(settings_.exchange_interval))
+              << "\n";
+  }
+  protocol::Message welcome = protocol::make_welcome(granted, it->second->attachments);
   if (restart_dir_) welcome.map.set_text("restart", *restart_dir_);
   welcome.map.set_text("run_directory", settings_.run_directory.string());
   send(received.from, welcome);
@@ -412,9 +424,9 @@ void StepLoop::handshake() {
     early_limit_[p.role] = {2 * messages_per_step + 2,
                             2 * nodes * (is_fluid ? 24 : 48) + (2 * messages_per_step + 2) * control_bytes};
   }
-  // The fluid's dt is the coupling step. A membrane-only scene is quasi-static: a step is one
+  // The fluid's dt times the exchange interval is the coupling step. A membrane-only scene is quasi-static: a step is one
   // load, and its "time" counts loads (dt = 1).
-  dt_ = fluid_ ? accepted.at("fluid").dt_max : 1.0;
+  dt_ = fluid_ ? accepted.at("fluid").dt_max * static_cast<double>(exchange_interval_) : 1.0;
   if (!(dt_ > 0))
     throw RunFault("fluid", 0, "reported the time step dt = " + std::to_string(dt_),
                    "the fluid must report its dt in CONFIG (dt_max)");

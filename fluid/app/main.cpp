@@ -42,6 +42,9 @@ constexpr double walls_reach = 16;
 struct Points {
   std::vector<double> positions;
   std::vector<double> velocities;
+  // With an exchange interval k > 1 (docs/protocol.md 4.2.2): the membrane forces held over the k
+  // steps, and the nodes as the fluid moves them within the exchange.
+  std::vector<double> forces, moved, step_velocities;
 };
 
 class FluidParticipant {
@@ -113,12 +116,18 @@ class FluidParticipant {
       p.positions[i] = (nodes.positions[i] - geometry_.origin[i % 3]) / dx;
       forces[i] = scene_.units.force(nodes.forces[i]);
     }
-    fluid::add_wall_forces(wall_distance_, scene_.wall_repulsion, p.positions, forces);
+    if (exchange_ > 1) p.forces = forces;
     track_nodes_in_solid(nodes.origin, p.positions, msg.header.step);
-    if (fluid::spread_forces(scene_.kernel, p.positions, forces, *solver_) > 0)
-      fail("a membrane node of " + nodes.origin + " left the fluid (its whole IBM stencil is solid or outside)",
-           "place the cells further from walls and pillars, or refine domain.dx");
+    spread_held(nodes.origin, p.positions, std::move(forces));
     if (nodes.then_step) step(msg);  // streamed steps: the last POSITIONS_FORCES of step n stands in for STEP
+  }
+
+  // Spreads membrane forces (lattice units) at x with the cell-wall repulsion there (eq. 15).
+  void spread_held(const std::string& origin, std::span<const double> x, std::vector<double> forces) {
+    fluid::add_wall_forces(wall_distance_, scene_.wall_repulsion, x, forces);
+    if (fluid::spread_forces(scene_.kernel, x, forces, *solver_) > 0)
+      fail("a membrane node of " + origin + " left the fluid (its whole IBM stencil is solid or outside)",
+           "place the cells further from walls and pillars, or refine domain.dx");
   }
 
   // docs/protocol.md 6.1: the header's time finite; positions finite and no farther from the domain
@@ -146,12 +155,15 @@ class FluidParticipant {
     return std::nullopt;
   }
 
-  // STEP (or POSITIONS_FORCES then_step): dt finite, positive and the fluid's own (it cannot step by another), t finite.
+  // STEP (or POSITIONS_FORCES then_step): dt finite, positive and the fluid's own times the exchange
+  // interval (it cannot step by another), t finite.
   std::optional<protocol::ErrorReport> refused_step(const protocol::Message& msg) {
-    const double dt = scene_.units.dt();
+    const double dt = coupling_dt();
     auto bad = coupler::bad_time_step("dt", msg.header.dt);
     if (!bad && std::abs(msg.header.dt - dt) > 1e-9 * dt)
-      bad = coupler::BadValue{"dt", 0, 1, msg.header.dt, "the fluid's dt = " + coupler::number_text(dt) + " s (its CONFIG)"};
+      bad = coupler::BadValue{"dt", 0, 1, msg.header.dt,
+                              "the fluid's dt = " + coupler::number_text(scene_.units.dt()) + " s (its CONFIG)" +
+                                  (exchange_ > 1 ? " times the exchange interval " + std::to_string(exchange_) : "")};
     if (!bad) bad = coupler::bad_time("time", msg.header.time);
     if (bad) return coupler::value_error(*bad, msg, "fluid", "coupler");
     return std::nullopt;
@@ -159,24 +171,48 @@ class FluidParticipant {
 
   // STEP (or the POSITIONS_FORCES marked then_step): collide and stream, then interpolate at the
   // spread positions (eq. 16) and answer. After then_step the last VELOCITIES ends the step
-  // (docs/protocol.md 4.2.1); after STEP, STEP_DONE does.
+  // (docs/protocol.md 4.2.1); after STEP, STEP_DONE does. With an exchange interval k the membrane
+  // forces are held for k steps while the fluid moves its copy of the nodes, X_{j+1} = X_j + u_j dt,
+  // and spreads them there (HemoCell's separation of time scales: the material model is evaluated
+  // every k steps, the nodes move every step); the answer is the mean of the k velocities, so the
+  // membrane's X + k dt <u> lands where the fluid's copy did (docs/protocol.md 4.2.2).
   void step(const protocol::Message& msg) {
     if (auto bad = refused_step(msg)) return link_.refuse(*bad);
     if (pending_walls_) {  // every node of step n is spread: X_n of the output at step n
       write_walls_row(pending_walls_->dir, pending_walls_->time, false);
       pending_walls_.reset();
     }
-    solver_->step();
-    // Checked before the velocities go out, so that a blow-up stops the step it happened in.
-    if (solver_->steps_done() % stability_interval == 0)
-      if (auto bad = solver_->check_stability()) {
-        write_fields(series(fs::path(link_.run_directory()) / "instability", false),
-                     msg.header.step + 1, msg.header.time + msg.header.dt);
-        fail(bad->message(), bad->fix);
+    for (std::int64_t j = 0; j < exchange_; ++j) {
+      solver_->step();
+      // Checked before the velocities go out, so that a blow-up stops the step it happened in.
+      if (solver_->steps_done() % stability_interval == 0)
+        if (auto bad = solver_->check_stability()) {
+          write_fields(series(fs::path(link_.run_directory()) / "instability", false),
+                       msg.header.step + 1, msg.header.time + msg.header.dt);
+          fail(bad->message(), bad->fix);
+        }
+      if (j == 0) {
+        for (auto& [origin, p] : points_) fluid::interpolate_velocities(scene_.kernel, p.positions, *solver_, p.velocities);
+        if (exchange_ == 1) break;
+        for (auto& [origin, p] : points_) p.moved = p.positions;
+      } else {
+        for (auto& [origin, p] : points_) {
+          p.step_velocities.resize(p.velocities.size());
+          fluid::interpolate_velocities(scene_.kernel, p.moved, *solver_, p.step_velocities);
+          for (std::size_t i = 0; i < p.velocities.size(); ++i) p.velocities[i] += p.step_velocities[i];
+        }
       }
-    const double to_si = scene_.units.dx() / scene_.units.dt();
+      if (j + 1 == exchange_) break;
+      // The nodes move with this step's velocity (lattice units: dt = 1); the held forces go there.
+      solver_->force_field().clear();
+      for (auto& [origin, p] : points_) {
+        const std::vector<double>& u = j == 0 ? p.velocities : p.step_velocities;
+        for (std::size_t i = 0; i < p.moved.size(); ++i) p.moved[i] += u[i];
+        spread_held(origin, p.moved, p.forces);
+      }
+    }
+    const double to_si = scene_.units.dx() / scene_.units.dt() / static_cast<double>(exchange_);
     for (auto& [origin, p] : points_) {
-      fluid::interpolate_velocities(scene_.kernel, p.positions, *solver_, p.velocities);
       for (double& u : p.velocities) u *= to_si;
       link_.send(protocol::make_velocities(msg.header.step, msg.header.time, msg.header.dt, p.velocities, origin));
     }
@@ -249,10 +285,10 @@ class FluidParticipant {
         columns.push_back({name + "_nodes_in_solid", "1"});
       }
       const fs::path path = dir / "walls.csv";
-      walls_.push_back(restart_step_ ? io::CsvWriter::resume(path, columns, double(*restart_step_) * scene_.units.dt())
+      walls_.push_back(restart_step_ ? io::CsvWriter::resume(path, columns, double(*restart_step_) * coupling_dt())
                                      : io::CsvWriter(path, columns));
     }
-    const double dx = scene_.units.dx(), step = scene_.units.dt() / dx;  // u [m/s] -> cells per step
+    const double dx = scene_.units.dx(), step = coupling_dt() / dx;  // u [m/s] -> cells per coupling step
     std::vector<double> row{time}, x;
     for (const auto& [origin, p] : points_) {
       x = p.positions;
@@ -342,10 +378,14 @@ class FluidParticipant {
            "restart from an earlier checkpoint");
   }
 
+  // The coupling step: the fluid's dt times the exchange interval granted in WELCOME.
+  double coupling_dt() const { return scene_.units.dt() * static_cast<double>(exchange_); }
+
   // main() sends the ABORT naming this participant as the origin.
   [[noreturn]] void fail(const std::string& cause, const std::string& fix) { throw Error(cause, fix); }
 
   participant::Participant& link_;
+  std::int64_t exchange_ = link_.exchange_interval();  // fluid steps per coupling step
   fluid::FluidScene scene_;
   fluid::Geometry geometry_;
   std::unique_ptr<fluid::FluidSolver> solver_;
@@ -372,6 +412,7 @@ int main(int argc, char** argv) {
   participant::Options options;
   participant::add_command_line(app, endpoint, options);
   options.capabilities.emplace_back(protocol::streamed_steps);
+  options.capabilities.emplace_back(protocol::exchange_interval);
   CLI11_PARSE(app, argc, argv);
   return participant::run_main("fluid", endpoint, options, [](participant::Participant& link) {
     FluidParticipant fluid(link);

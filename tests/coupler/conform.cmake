@@ -13,7 +13,7 @@ endif()
 if(TARGET plexus-conform AND TARGET plexus-fluid AND TARGET plexus-membrane)
   set(PLEXUS_CONFORM_CASES handshake-ok version-major-refused version-minor-accepted wrong-session unknown-type
       truncated-frame oversized-frame out-of-order-sequence peer-killed peer-frozen peer-never-connects
-      abort-propagation clean-bye streamed-steps)
+      abort-propagation clean-bye streamed-steps exchange-interval)
   foreach(c IN LISTS PLEXUS_CONFORM_CASES)
     add_test(NAME conform_fluid_${c}
              COMMAND plexus-conform participant --program $<TARGET_FILE:plexus-fluid>

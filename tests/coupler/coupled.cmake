@@ -40,3 +40,8 @@ add_dependencies(test_stiff_wall ${PLEXUS_COUPLED_PROGRAMS})
 plexus_test(test_explicit_limit SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_explicit_limit.cpp
             LIBS plexus_coupled_test_support LABEL integration TIMEOUT 300)
 add_dependencies(test_explicit_limit ${PLEXUS_COUPLED_PROGRAMS})
+
+# Exchanging with the membranes every k fluid steps: fluid alone bit-identical, a capsule against k = 1, the check's choice.
+plexus_test(test_exchange_interval SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_exchange_interval.cpp
+            LIBS plexus_coupled_test_support LABEL integration TIMEOUT 300)
+add_dependencies(test_exchange_interval ${PLEXUS_COUPLED_PROGRAMS})

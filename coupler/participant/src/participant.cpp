@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <fstream>
 #include <iostream>
 #include <set>
@@ -80,6 +81,16 @@ void Participant::check_welcome(const protocol::Message& msg) {
                                 " does not read (its sections are " + listed(known) + ")"),
                      "check the spelling of the section in the scene; a coupler sends a role only its sections");
   }
+  const bool can_hold = std::find(options_.capabilities.begin(), options_.capabilities.end(),
+                                  protocol::exchange_interval) != options_.capabilities.end();
+  const std::int64_t k = welcome_.exchange_interval;
+  if (k != 1 && (!can_hold || k < 1 || k > protocol::max_exchange_interval))
+    refuse_welcome(report("bad_value",
+                          can_hold ? "exchange_interval from 1 to " + std::to_string(protocol::max_exchange_interval)
+                                   : "no exchange_interval (this participant did not list the capability)",
+                          "exchange_interval = " + std::to_string(k),
+                          "the coupler asked for " + std::to_string(k) + " steps per exchange"),
+                   "a coupler grants exchange_interval only to a fluid that lists it in HELLO (docs/protocol.md 4.2.2)");
   for (const auto& f : msg.fields) {
     if (f.descriptor().dtype != protocol::DType::u8) continue;
     const std::string why = io::why_not_plain(f.name(), true);

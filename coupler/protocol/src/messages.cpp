@@ -83,13 +83,15 @@ Message make_welcome(const Welcome& welcome, std::vector<Field> attachments) {
   m.map.set_text("config", welcome.config);
   m.map.set_text("units", welcome.units);
   if (welcome.streamed_steps) m.map.set_boolean("streamed_steps", true);
+  if (welcome.exchange_interval != 1) m.map.set_integer("exchange_interval", welcome.exchange_interval);
   m.fields = std::move(attachments);
   return m;
 }
 
 Welcome read_welcome(const Message& m) {
   require(m, {MessageType::welcome});
-  return {m.header.session, text(m, "config"), text(m, "units"), m.map.boolean("streamed_steps").value_or(false)};
+  return {m.header.session, text(m, "config"), text(m, "units"), m.map.boolean("streamed_steps").value_or(false),
+          m.map.integer("exchange_interval").value_or(1)};
 }
 
 Message make_config(const ConfigAccepted& config) {

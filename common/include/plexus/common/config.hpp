@@ -25,6 +25,7 @@ class ConfigNode {
   const std::string& path() const { return path_; }
   std::string key_path(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
   bool has(const std::string& key) const;
+  bool has_string(const std::string& key) const;  // present and a TOML string (e.g. "auto" for a count)
   std::vector<std::string> keys() const;  // all keys of this table, read or not
 
   // Quantities: "<number> <unit>" strings of the expected dimension, returned in SI.

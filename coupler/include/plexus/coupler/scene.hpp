@@ -12,6 +12,9 @@
 //                 step_timeout = "60 s"; connect_timeout = "30 s"; heartbeat = "1 s"
 //                 max_frame = "1 GiB": the longest frame the coupler takes (B, KiB, MiB, GiB; docs/protocol.md
 //                 3.5); a peer that sends a longer one is disconnected by ZeroMQ before it is held
+//                 exchange_interval = 4 (fluid steps per exchange with the membranes, default 1; "auto": the
+//                 largest k at which the membranes' explicit step number stays below 1, chosen by plexus run;
+//                 docs/protocol.md 4.2.2)
 //                 curve = true; server_key = "keys/coupler.key"; allowed_keys = ["keys/fluid.pub", ...]
 //                 fluid_key = "keys/fluid.key", membrane_key = "keys/membrane.key": the secret keys
 //                 `plexus run` gives the participants it starts on this machine
@@ -44,6 +47,8 @@ struct CouplerScene {
   std::string connect;   // empty: same as endpoint
   double step_timeout = 60, connect_timeout = 30, heartbeat = 1;  // s
   std::size_t max_frame_bytes = std::size_t{1} << 30;             // [coupling] max_frame
+  std::int64_t exchange_interval = 1;  // fluid steps per coupling step
+  bool exchange_interval_auto = false;  // "auto": plexus run chooses (coupler: 1 unless told)
   bool curve = false;
   std::filesystem::path server_key;
   std::vector<std::filesystem::path> allowed_keys;

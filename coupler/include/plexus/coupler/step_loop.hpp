@@ -69,6 +69,9 @@ struct LoopSettings {
   bool restart = false;                       // resume from run_directory/checkpoints/latest
   std::size_t max_frame_bytes = std::size_t{1} << 30;  // the transport's frame limit, for messages (3.5)
   std::string scene_sha256;                   // of the scene file, in each checkpoint's manifest
+  // Fluid steps per coupling step (docs/protocol.md 4.2.2): granted to a fluid that lists the
+  // capability exchange_interval; a fluid that does not is exchanged with every step.
+  std::int64_t exchange_interval = 1;
 };
 
 // What the loop did, for the run log and the tests.
@@ -142,6 +145,7 @@ class StepLoop {
   StrangerBudget all_strangers_;
   std::optional<std::string> restart_dir_;             // the checkpoint directory sent in WELCOME
   std::set<std::string> streamed_;                     // roles driven with streamed steps
+  std::int64_t exchange_interval_ = 1;                 // granted to the fluid in WELCOME
   std::map<std::string, protocol::Message> next_nodes_;  // POSITIONS_FORCES(n+1) of streamed membranes
   LoopSummary summary_;
   std::chrono::steady_clock::time_point start_, last_progress_;

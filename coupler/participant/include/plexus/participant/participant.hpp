@@ -57,6 +57,9 @@ class Participant {
   // The coupler confirmed streamed steps (WELCOME key streamed_steps; only when HELLO listed the
   // capability protocol::streamed_steps in Options::capabilities): docs/protocol.md 4.2.1.
   bool streamed_steps() const { return welcome_.streamed_steps; }
+  // Fluid steps per coupling step granted by the coupler (WELCOME key exchange_interval; 1 unless
+  // HELLO listed protocol::exchange_interval): docs/protocol.md 4.2.2.
+  std::int64_t exchange_interval() const { return welcome_.exchange_interval; }
 
   // CONFIG: the config was accepted (derived parameters for the coupler).
   void accept(const protocol::ConfigAccepted& config);

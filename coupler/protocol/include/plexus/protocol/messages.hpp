@@ -20,6 +20,11 @@ void expect(const Message& message, MessageType expected);
 // 4.2.1, protocol 1.1): a membrane answers VELOCITIES(n) with POSITIONS_FORCES(n+1), a fluid steps
 // on the POSITIONS_FORCES marked then_step. The coupler confirms it in WELCOME.
 inline constexpr std::string_view streamed_steps = "streamed_steps";
+// The capability a fluid lists in HELLO when it can hold the spread forces for k of its own steps
+// and answer with the velocities averaged over them (docs/protocol.md 4.2.2, protocol 1.2). The
+// coupler grants it in WELCOME (exchange_interval = k) and then steps everyone by k fluid steps.
+inline constexpr std::string_view exchange_interval = "exchange_interval";
+inline constexpr std::int64_t max_exchange_interval = 1000;
 
 // HELLO: the first message of a participant.
 struct Hello {
@@ -37,6 +42,7 @@ struct Welcome {
   std::string config;   // the participant's part of the scene, TOML text
   std::string units = "SI";
   bool streamed_steps = false;  // the coupler drives this participant with streamed steps
+  std::int64_t exchange_interval = 1;  // fluid steps per coupling step (key sent only when > 1)
 };
 Message make_welcome(const Welcome& welcome, std::vector<Field> attachments = {});
 Welcome read_welcome(const Message& message);
