@@ -69,7 +69,9 @@ def main_scene(tmp, k, ms):
         text = text.replace("[coupling]", "[coupling]\nexchange_interval = %d" % k)
     else:
         text += "\n[coupling]\nexchange_interval = %d\n" % k
-    path = os.path.join(ROOT, "configs", ".exchange_main_%d.toml" % k)  # beside the scene: its image path
+    if not os.path.exists(os.path.join(tmp, "geometry")):  # the scene's image, by its relative path
+        shutil.copytree(os.path.join(ROOT, "configs", "geometry"), os.path.join(tmp, "geometry"))
+    path = os.path.join(tmp, "main_%d.toml" % k)
     with open(path, "w") as f:
         f.write(text)
     return path
@@ -121,18 +123,12 @@ def main():
             spin = os.path.join(d, "spin_up.h5")
         walls = {k: [] for k in MAIN_K}
         series = {}
-        try:
-            for rep in range(args.reps):
-                for k in MAIN_K:
-                    out = run(args.bin, main_scene(tmp, k, args.main_ms), os.path.join(tmp, "main_%d" % k),
-                              ["--spin-up", spin])
-                    walls[k].append(wall(out))
-                    series[k] = rows(os.path.join(out, "cell_0.csv"))
-        finally:
+        for rep in range(args.reps):
             for k in MAIN_K:
-                p = os.path.join(ROOT, "configs", ".exchange_main_%d.toml" % k)
-                if os.path.exists(p):
-                    os.remove(p)
+                out = run(args.bin, main_scene(tmp, k, args.main_ms), os.path.join(tmp, "main_%d" % k),
+                          ["--spin-up", spin])
+                walls[k].append(wall(out))
+                series[k] = rows(os.path.join(out, "cell_0.csv"))
         ref = series[1]
         travel = ref[-1][1] - ref[0][1]
         for k in MAIN_K:
