@@ -63,6 +63,23 @@ std::string box_channel_scene(const std::string& name, const std::string& size, 
   return s.str();
 }
 
+std::string seed_channel_scene(const SeedChannel& c) {
+  std::ostringstream s;
+  s.precision(17);
+  s << box_channel_scene(c.name, "[\"40 um\", \"16 um\", \"6 um\"]", "TRT", std::to_string(c.tau), "60 um/s");
+  // box_channel_scene is periodic in y; the probe channel has walls there too.
+  std::string text = s.str();
+  text.replace(text.find("y = \"periodic\""), 14, "y = \"walls\"");
+  std::ostringstream t;
+  t.precision(17);
+  t << text << "[membrane]\nlaw = \"skalak\"\nparameters = \"seed\"\nupdate = \"" << c.update << "\"\n"
+    << "[[cells]]\nshape = \"zebrafish\"\nsubdivisions = " << c.subdivisions << "\ncenter = [\"20 um\", \""
+    << c.center_y_um << " um\", \"3 um\"]\n"
+    << "[time]\nduration = \"" << c.duration << "\"\n[output]\ninterval = \"" << c.interval << "\"\n";
+  if (!c.fluid_output.empty()) t << "fluid = " << c.fluid_output << "\n";
+  return t.str();
+}
+
 Child::Child(const std::vector<std::string>& argv, const fs::path& log) {
   const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) throw std::runtime_error("cannot create " + log.string());

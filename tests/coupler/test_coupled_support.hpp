@@ -25,6 +25,20 @@ std::filesystem::path capsule_scene(const std::filesystem::path& dir, std::int64
 std::string box_channel_scene(const std::string& name, const std::string& size, const std::string& collision,
                               const std::string& tau, const std::string& inlet_peak_velocity = "");
 
+// The seed's zebrafish cell and moduli in the probe channel of docs/validation.md ("Mesh spacing and
+// wall gap of a stiff membrane"): 40 x 16 x 6 um, walls on y and z, inlet peak 60 um/s, D3Q19 TRT at
+// dx = 1 um; the cell's centre at (20 um, center_y_um, 3 um), outputs every `interval`.
+struct SeedChannel {
+  std::string name = "seed-channel";
+  double tau = 2.0;
+  std::string update = "implicit";
+  int subdivisions = 2;  // 162 nodes
+  double center_y_um = 8;
+  std::string duration = "0.5 ms", interval = "0.1 ms";
+  std::string fluid_output;  // e.g. "[\"velocity\"]"; empty: no fields
+};
+std::string seed_channel_scene(const SeedChannel& c);
+
 // A child process in its own process group, its output to `log`.
 class Child {
  public:

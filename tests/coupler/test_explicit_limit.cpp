@@ -14,44 +14,14 @@ using namespace plexus::test;
 
 namespace {
 
-// The probe channel of test_stiff_wall.cpp (40 x 16 x 6 um, walls on y and z, inlet peak 60 um/s,
-// D3Q19 TRT, dx = 1 um) with the seed's cell and moduli (162 nodes) on its axis. S = 2.37 at
-// tau = 2 and 1.78 at tau = 1.8 (S grows as dt^2 ~ (tau - 1/2)^2).
+// The probe channel with the seed's cell and moduli (162 nodes) on its axis (test_coupled_support.hpp,
+// SeedChannel), 0.5 ms. S = 2.37 at tau = 2 and 1.78 at tau = 1.8 (S grows as dt^2 ~ (tau - 1/2)^2).
 std::string scene_text(double tau, const std::string& update) {
-  char text[2048];
-  std::snprintf(text, sizeof text, R"toml([scene]
-name = "explicit-limit"
-[domain]
-dx = "1 um"
-size = ["40 um", "16 um", "6 um"]
-[geometry]
-shape = "box"
-[boundaries]
-x = "inlet-outlet"
-y = "walls"
-z = "walls"
-peak_velocity = "60 um/s"
-[fluid]
-lattice = "D3Q19"
-collision = "TRT"
-density = "1025 kg/m^3"
-viscosity = "1.2 mPa*s"
-tau = %.17g
-[membrane]
-law = "skalak"
-parameters = "seed"
-update = "%s"
-[[cells]]
-shape = "zebrafish"
-subdivisions = 2
-center = ["20 um", "8 um", "3 um"]
-[time]
-duration = "0.5 ms"
-[output]
-interval = "0.1 ms"
-)toml",
-                tau, update.c_str());
-  return text;
+  SeedChannel c;
+  c.name = "explicit-limit";
+  c.tau = tau;
+  c.update = update;
+  return seed_channel_scene(c);
 }
 
 fs::path write_scene(const fs::path& dir, const std::string& text) {

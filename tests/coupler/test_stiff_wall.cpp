@@ -15,45 +15,17 @@ using namespace plexus::test;
 
 namespace {
 
-// A 6 um slab channel 16 um wide (walls on y and z), the seed's inlet peak 60 um/s, D3Q19 TRT tau 2
-// at dx = 1 um (the zebrafish scenes' fluid); the seed's cell (10 x 6 x 2.5 um, seed moduli, the
-// implicit update) with its rim `gap` from the wall y = 0.
+// The probe channel (test_coupled_support.hpp, SeedChannel: the zebrafish scenes' fluid) with the seed's
+// cell, implicit update, its rim `gap` from the wall y = 0 (centre 3 um + gap: the cell's half-height
+// in y is 3 um).
 std::string scene_text(int subdivisions, double gap_um, const std::string& duration) {
-  char text[2048];
-  std::snprintf(text, sizeof text, R"toml([scene]
-name = "stiff-cell-at-wall"
-[domain]
-dx = "1 um"
-size = ["40 um", "16 um", "6 um"]
-[geometry]
-shape = "box"
-[boundaries]
-x = "inlet-outlet"
-y = "walls"
-z = "walls"
-peak_velocity = "60 um/s"
-[fluid]
-lattice = "D3Q19"
-collision = "TRT"
-density = "1025 kg/m^3"
-viscosity = "1.2 mPa*s"
-tau = 2.0
-[membrane]
-law = "skalak"
-parameters = "seed"
-update = "implicit"
-[[cells]]
-shape = "zebrafish"
-subdivisions = %d
-center = ["20 um", "%.17g um", "3 um"]
-[time]
-duration = "%s"
-[output]
-interval = "%s"
-fluid = ["velocity"]
-)toml",
-                subdivisions, 3.0 + gap_um, duration.c_str(), duration.c_str());
-  return text;
+  SeedChannel c;
+  c.name = "stiff-cell-at-wall";
+  c.subdivisions = subdivisions;
+  c.center_y_um = 3.0 + gap_um;
+  c.duration = c.interval = duration;
+  c.fluid_output = "[\"velocity\"]";
+  return seed_channel_scene(c);
 }
 
 fs::path write_scene(const fs::path& dir, const std::string& text) {
