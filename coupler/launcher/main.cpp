@@ -409,7 +409,8 @@ int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string 
     std::vector<std::string> roles;
     if (cs.has_fluid) roles.push_back("fluid");
     if (cs.has_cells) roles.push_back("membrane/0");
-    const auto c = io::verify_checkpoint(restart, {io::sha256_file(scene_path), roles, cs.steps, cs.duration});
+    const auto c = io::verify_checkpoint(
+        restart, {io::scene_sha256(scene_path, coupler::attached_files(doc.root)), roles, cs.steps, cs.duration});
     std::cout << "plexus: restarting from " << c.directory.string() << " (step " << c.step << ", verified)\n";
   }
   out = fs::canonical(out);

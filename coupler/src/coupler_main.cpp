@@ -97,7 +97,7 @@ int main(int argc, char** argv) {
     settings.step_timeout = std::chrono::milliseconds(static_cast<long>(scene.step_timeout * 1000));
     settings.restart = restart;
     settings.max_frame_bytes = scene.max_frame_bytes;
-    settings.scene_sha256 = io::sha256_file(scene_path);
+    settings.scene_sha256 = io::scene_sha256(scene_path, coupler::attached_files(doc.root));
     settings.exchange_interval = exchange_interval > 0 ? exchange_interval : scene.exchange_interval;
     if (exchange_interval == 0 && scene.exchange_interval_auto)
       std::cout << "coupler: exchange_interval = \"auto\" is chosen by plexus run; started alone, the coupler "

@@ -183,4 +183,11 @@ std::vector<std::string> attached_files(const toml::table& root, const std::stri
   return files;
 }
 
+std::vector<std::string> attached_files(const toml::table& root) {
+  std::vector<std::string> files = attached_files(root, "fluid");
+  for (auto& f : attached_files(root, "membrane"))
+    if (std::find(files.begin(), files.end(), f) == files.end()) files.push_back(std::move(f));
+  return files;
+}
+
 }  // namespace plexus::coupler

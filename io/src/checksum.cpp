@@ -54,4 +54,11 @@ std::string sha256_file(const std::filesystem::path& path) {
   return hex(digest);
 }
 
+std::string scene_sha256(const std::filesystem::path& scene, const std::vector<std::string>& attached) {
+  if (attached.empty()) return sha256_file(scene);
+  std::string lines = sha256_file(scene) + "  scene.toml\n";
+  for (const auto& name : attached) lines += sha256_file(scene.parent_path() / name) + "  " + name + "\n";
+  return sha256_hex(std::as_bytes(std::span<const char>(lines.data(), lines.size())));
+}
+
 }  // namespace plexus::io

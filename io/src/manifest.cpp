@@ -169,8 +169,10 @@ VerifiedCheckpoint verify_checkpoint(const fs::path& run_directory, const Restar
                 restart_fix);
   if (!expected.scene_sha256.empty() && m.scene_sha256 != expected.scene_sha256)
     throw Error(where + " was taken with another scene (SHA-256 " + m.scene_sha256.substr(0, 16) +
-                    "..., the run's scene.toml has " + expected.scene_sha256.substr(0, 16) + "...)",
-                "restart with the scene.toml the run was started with (it is in the run directory)");
+                    "..., the run's scene.toml and the files it reads have " + expected.scene_sha256.substr(0, 16) +
+                    "...)",
+                "restart with the scene.toml and the files it reads (geometry image, meshes) the run was started "
+                "with (they are in the run directory)");
 
   std::vector<std::string> roles{"coupler"};
   roles.insert(roles.end(), expected.roles.begin(), expected.roles.end());

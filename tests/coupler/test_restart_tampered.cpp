@@ -14,6 +14,7 @@
 
 #include "plexus/io/checkpoint.hpp"
 #include "plexus/io/files.hpp"
+#include "png_writer.hpp"
 #include "test_coupled_support.hpp"
 
 namespace fs = std::filesystem;
@@ -120,4 +121,70 @@ TEST_F(RestartTampered, LatestLeadingOutOfTheRunIsRefused) {
   EXPECT_EQ(coupler, "") << "a process started: " << coupler;
 }
 
+// A straight channel 24 x 8 px (0.5 um pixels) in a 24 x 12 px image, fluid light; `notch` darkens
+// one more pixel of its wall row (a different geometry).
+void write_channel_png(const fs::path& path, bool notch) {
+  std::vector<std::uint8_t> gray(24 * 12, 0);
+  for (int y = 2; y < 10; ++y)
+    for (int x = 0; x < 24; ++x) gray[static_cast<std::size_t>(y * 24 + x)] = 255;
+  if (notch) gray[2 * 24 + 12] = 0;
+  write_gray_png(path, 24, 12, gray);
+}
+
 }  // namespace
+
+// The scene's fingerprint in the manifest covers the files the scene reads (io::scene_sha256): a
+// run directory whose geometry image was replaced after the checkpoint is refused before any process
+// starts, naming the scene; the untouched copy restarts. Kills: the fingerprint of scene.toml alone
+// (io::sha256_file, as before; checked: the notched image restarts).
+TEST(RestartTamperedGeometry, AReplacedImageIsAnotherScene) {
+  const fs::path dir = fresh_directory("restart-tampered-image");
+  fs::create_directories(dir / "geometry");
+  write_channel_png(dir / "geometry" / "channel.png", false);
+  std::ofstream(dir / "scene.toml") << R"([scene]
+name = "tampered-image"
+[domain]
+dx = "0.5 um"
+[geometry]
+shape = "mask"
+image = "geometry/channel.png"
+pixel_size = "0.5 um"
+depth = "3 um"
+fluid = "light"
+[boundaries]
+x = "inlet-outlet"
+y = "walls"
+z = "walls"
+peak_velocity = "60 um/s"
+[fluid]
+lattice = "D3Q19"
+collision = "TRT"
+density = "1025 kg/m^3"
+viscosity = "1.2 mPa*s"
+tau = 1.0
+[time]
+steps = 20
+[checkpoint]
+every = 10
+)";
+  ASSERT_EQ(run({program("plexus").string(), "run", (dir / "scene.toml").string(), "--out", (dir / "original").string()},
+                dir / "original.log"),
+            0)
+      << read_text(dir / "original.log");
+  for (const bool notch : {false, true}) {
+    const fs::path copy = dir / (notch ? "notched" : "intact");
+    copy_run(dir / "original", copy);
+    if (notch) write_channel_png(copy / "geometry" / "channel.png", true);
+    const std::string before = read_text(copy / "coupler.log");
+    const int status = run({program("plexus").string(), "run", "--restart", copy.string()}, copy.string() + ".log");
+    const std::string log = read_text(copy.string() + ".log");
+    if (!notch) {
+      EXPECT_EQ(status, 0) << log;
+      continue;
+    }
+    EXPECT_EQ(status, 1) << log;
+    EXPECT_NE(log.find("was taken with another scene"), std::string::npos) << log;
+    EXPECT_NE(log.find("the files it reads"), std::string::npos) << log;
+    EXPECT_EQ(read_text(copy / "coupler.log"), before) << "a process started";
+  }
+}

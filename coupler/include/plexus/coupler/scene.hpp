@@ -72,5 +72,8 @@ std::string participant_config(const toml::table& root, const std::string& role)
 // WELCOME attachments so that a participant on another node needs nothing but the endpoint.
 // Throws ConfigError for an absolute path or one that leaves the scene's folder.
 std::vector<std::string> attached_files(const toml::table& root, const std::string& role);
+// Those of every role: the files of the scene besides the scene file (its checkpoint fingerprint,
+// io::scene_sha256).
+std::vector<std::string> attached_files(const toml::table& root);
 
 }  // namespace plexus::coupler
