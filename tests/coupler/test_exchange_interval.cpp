@@ -130,3 +130,34 @@ TEST(ExchangeInterval, CheckChoosesAndBoundsTheInterval) {
   EXPECT_NE(refused.find("step number is S_30 = "), std::string::npos) << refused;
   EXPECT_NE(refused.find("lower [coupling] exchange_interval"), std::string::npos) << refused;
 }
+
+// A restart of a k = 4 run from its checkpoint at exchange 25 (lattice step 100; the AA pattern's
+// parity and the fluid's lattice step count come back from fluid.h5) reproduces the uninterrupted
+// run's cells and fluid at exchange 50 to the bit. Kills: a fluid that restores its step count as
+// the coupling step (the parity of the streaming pattern flips: fields differ).
+TEST(ExchangeInterval, RestartIsBitIdentical) {
+  const fs::path dir = fresh_directory("exchange-restart");
+  const fs::path scene = capsule_every(dir, 4, 50, 25);
+  {
+    toml::table t = toml::parse_file(scene.string());
+    t.insert_or_assign("checkpoint", toml::table{{"every", 25}});
+    std::ofstream(scene) << t << "\n";
+  }
+  const fs::path whole = dir / "whole", resumed = dir / "resumed";
+  ASSERT_EQ(run({program("plexus").string(), "run", scene.string(), "--out", whole.string()}, dir / "whole.log"), 0)
+      << read_text(dir / "whole.log");
+  ASSERT_EQ(read_text(whole / "checkpoints" / "latest"), "step_0000000025\n");
+  fs::create_directories(resumed);
+  for (const auto& e : fs::recursive_directory_iterator(whole)) {
+    const fs::path target = resumed / fs::relative(e.path(), whole);
+    if (e.is_directory()) fs::create_directories(target);
+    else if (e.is_regular_file() && e.path().filename() != "cells_00000050.h5" && e.path().filename() != "fluid_00000050.h5")
+      fs::copy_file(e.path(), target);
+  }
+  ASSERT_EQ(run({program("plexus").string(), "run", "--restart", resumed.string()}, dir / "restart.log"), 0)
+      << read_text(dir / "restart.log");
+  for (const auto& [file, name] : {std::pair{"cells_00000050.h5", "/cell_0/positions"},
+                                   std::pair{"fluid_00000050.h5", "/velocity"}})
+    EXPECT_EQ(read_dataset(whole / file, name), read_dataset(resumed / file, name)) << file;
+  EXPECT_EQ(read_text(whole / "cell_0.csv"), read_text(resumed / "cell_0.csv"));
+}
