@@ -272,6 +272,30 @@ std::vector<NamedCase> coupler_cases() {
          runs_to_end(s.fluid, s.coupler, "the end of the run");
          return true;
        }},
+      // A participant of protocol 1.1 (every header and the HELLO's map say 1.1, no capability of
+      // 1.2) runs a whole scene against a 1.2 coupler (docs/protocol.md 7). Fails against a coupler
+      // that refuses a minor other than its own (e.g. codec.cpp's decode_header comparing h.minor
+      // with version_minor) or that drives it with streamed steps it did not ask for.
+      {"minor-1.1-peer",
+       [](const Target& t) {
+         Setup s(t);
+         protocol::Message h = protocol::make_hello({"fluid", "plexus-conform 1.1", {"output", "checkpoint"}});
+         h.map.set_integer("protocol_minor", 1);
+         s.fluid.send(h, as_protocol_1_1);
+         const protocol::Message w = s.fluid.expect(MessageType::welcome, 15s, "after a HELLO of protocol 1.1");
+         if (protocol::read_welcome(w).streamed_steps)
+           throw Fail("WELCOME confirms streamed steps that the 1.1 HELLO did not list");
+         s.fluid.send(config(), as_protocol_1_1);
+         for (std::uint64_t n = 0; n < steps; ++n) {
+           const protocol::Message st = s.fluid.expect(MessageType::step, 10s, "for step " + std::to_string(n));
+           if (st.header.step != n) throw Fail("STEP carries step " + std::to_string(st.header.step));
+           s.fluid.send(protocol::make_step_done(n + 1, static_cast<double>(n + 1) * dt), as_protocol_1_1);
+         }
+         s.fluid.expect(MessageType::bye, 10s, "after the last STEP_DONE");
+         s.fluid.send(protocol::make_bye("done"), as_protocol_1_1);
+         expect_exit(s.coupler, true, 10s, "the end of a run with a 1.1 fluid");
+         return true;
+       }},
   };
   append(cases, failure_cases(refused, peer_lost, 12345, 9));
   append(cases, {

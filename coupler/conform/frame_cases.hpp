@@ -22,6 +22,7 @@ inline void as_protocol_2_0(RawFrames& f) {
   put_u16(f, minor_at, 0);
 }
 inline void as_protocol_1_9(RawFrames& f) { put_u16(f, minor_at, 9); }
+inline void as_protocol_1_1(RawFrames& f) { put_u16(f, minor_at, 1); }
 
 // A malformed frame: how a well-formed message is mangled, and the fault its ERROR must name.
 struct Malformed {

@@ -28,6 +28,11 @@ if(TARGET plexus-conform AND TARGET plexus-fluid AND TARGET plexus-membrane)
   add_test(NAME conform_coupler_curve-unknown-key-refused
            COMMAND plexus-conform coupler --program $<TARGET_FILE:plexus-coupler> --case curve-unknown-key-refused)
   set_tests_properties(conform_coupler_curve-unknown-key-refused PROPERTIES LABELS integration TIMEOUT 60)
+  # Protocol 1.2 against a participant of 1.1 (docs/protocol.md 7): coupler side only.
+  add_test(NAME conform_coupler_minor-1.1-peer
+           COMMAND plexus-conform coupler --program $<TARGET_FILE:plexus-coupler> --case minor-1.1-peer)
+  set_tests_properties(conform_coupler_minor-1.1-peer PROPERTIES LABELS integration TIMEOUT 60
+                       FAIL_REGULAR_EXPRESSION "FAIL ")
 endif()
 
 # Issue 12, participant side only (docs/conformance.md): names and numbers are checked where they
