@@ -34,3 +34,9 @@ if(TARGET plexus::participant)
   plexus_test(test_session_zero SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_session_zero.cpp
               LIBS plexus::participant LABEL unit TIMEOUT 30)
 endif()
+
+# compute_s counts from CONFIG (docs/protocol.md 4.2; a restart printed "computes 116 %").
+if(TARGET plexus::participant)
+  plexus_test(test_compute_seconds SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_compute_seconds.cpp
+              LIBS plexus::participant LABEL unit TIMEOUT 30)
+endif()

@@ -150,7 +150,14 @@ void Participant::finish() {
   endpoint_->wait_released(std::chrono::milliseconds(1000));
 }
 
-void Participant::accept(const protocol::ConfigAccepted& config) { send(protocol::make_config(config)); }
+// compute_s counts from here (docs/protocol.md 4.2): the coupler's wall clock starts after every
+// CONFIG, so the setup before it (geometry, a restore from a checkpoint, a spin-up read) must not
+// count, or a restarted run's progress shows more than 100 % computing.
+void Participant::accept(const protocol::ConfigAccepted& config) {
+  send(protocol::make_config(config));
+  started_ = std::chrono::steady_clock::now();
+  waiting_seconds_ = 0;
+}
 
 void Participant::send(const protocol::Message& message) {
   using protocol::MessageType;
@@ -196,6 +203,13 @@ protocol::Message Participant::next() {
     if (msg.type() == protocol::MessageType::abort) {
       const auto a = protocol::read_abort(msg);
       throw Aborted(role_ + ": run aborted by " + a.origin + ": " + a.reason, "see the log of " + a.origin);
+    }
+    // The coupler refused a message of ours and ends the run with ABORT (docs/protocol.md 6): an
+    // ERROR is logged, never answered (two refusing each other's ERRORs would loop).
+    if (msg.type() == protocol::MessageType::error) {
+      std::cerr << role_ << ": the coupler refused a message: "
+                << transport::printable_id(msg.map.text("reason").value_or("(its ERROR gives no reason)"), 400) << "\n";
+      continue;
     }
     return std::move(msg);
   }
