@@ -108,6 +108,40 @@ TEST(Fake, MalformedFramesBecomeRejectedNotCrashes) {
   EXPECT_EQ(error.fault, "bad_magic");
 }
 
+// A frame refused before its sequence number was read (here a truncated STEP) leaves the
+// receiver expecting that number; the ABORT that follows still ends the run (docs/protocol.md 5).
+// Fails with the out_of_order exception for ABORT in transport/src/receive.hpp removed.
+TEST(Fake, AbortAfterARefusedFrameIsReceivedWhateverItsSequence) {
+  FakeNetwork network(77);
+  auto coupler = network.endpoint(coupler_role);
+  auto membrane = network.endpoint("membrane/0");
+  membrane->send(coupler_role, protocol::make_hello({"membrane/0", "x", {}}));
+  expect_received(next_event(*coupler));
+  coupler->send("membrane/0", protocol::make_welcome({77, "[cells]\n", "SI"}));
+  expect_received(next_event(*membrane));
+  auto raw = [](protocol::Message m, std::uint64_t sequence) {
+    m.header.session = 77;
+    m.header.sequence = sequence;
+    const protocol::Frames f = protocol::encode(m);
+    std::vector<std::vector<std::byte>> frames;
+    for (std::size_t i = 0; i < f.count(); ++i) frames.emplace_back(f.frame(i).begin(), f.frame(i).end());
+    return frames;
+  };
+  auto truncated = raw(protocol::make_step(0, 0, 1e-7), 1);
+  truncated[0].resize(40);
+  network.inject(coupler_role, "membrane/0", truncated);
+  const auto refused = next_event(*membrane);
+  ASSERT_TRUE(refused && std::holds_alternative<Rejected>(*refused));
+  network.inject(coupler_role, "membrane/0", raw(protocol::make_abort({"coupler", "over"}), 2));  // 1 expected
+  const Received abort = expect_received(next_event(*membrane));
+  EXPECT_EQ(abort.message.type(), protocol::MessageType::abort);
+  // Other messages out of order are still refused.
+  network.inject(coupler_role, "membrane/0", raw(protocol::make_step(1, 1e-7, 1e-7), 9));
+  const auto step = next_event(*membrane);
+  ASSERT_TRUE(step && std::holds_alternative<Rejected>(*step));
+  EXPECT_EQ(std::get<Rejected>(*step).error.fault(), protocol::DecodeFault::out_of_order);
+}
+
 TEST(Zmq, PollTimeoutReturnsWithoutBlocking) {
   zmq::context_t context;
   ZmqRouter coupler(context, "inproc://plexus-poll", router(5));

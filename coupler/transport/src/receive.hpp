@@ -14,7 +14,14 @@ inline Event to_event(std::string from, std::span<const std::span<const std::byt
                       std::optional<std::uint64_t>& last_step, std::shared_ptr<const void> keep = {}) {
   try {
     protocol::Message message = protocol::decode(frames, limits, std::move(keep));
-    channel.check(message.header);
+    try {
+      channel.check(message.header);
+    } catch (const protocol::DecodeError& e) {
+      // An ABORT ends the run whatever its sequence number (docs/protocol.md 5): a receiver that
+      // refused a frame before it could read its number still expects that number. The channel
+      // has moved on after the ABORT's number; its session was checked.
+      if (e.fault() != protocol::DecodeFault::out_of_order || message.type() != protocol::MessageType::abort) throw;
+    }
     last_step = message.header.step;
     return Received{std::move(from), std::move(message), 0, {}};
   } catch (const protocol::DecodeError& error) {
