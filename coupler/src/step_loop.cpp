@@ -21,6 +21,21 @@ namespace {
 
 std::string seconds_text(std::chrono::milliseconds ms) { return std::to_string(ms.count() / 1000.0) + " s"; }
 
+// A byte count as [coupling] max_frame is written: "1 MiB", "1.5 GiB", "70000 B".
+std::string size_text(std::size_t bytes) {
+  const char* units[] = {"GiB", "MiB", "KiB"};
+  double scale = 1073741824.0;
+  for (const char* u : units) {
+    if (static_cast<double>(bytes) >= scale) {
+      char text[48];
+      std::snprintf(text, sizeof text, "%.4g %s", static_cast<double>(bytes) / scale, u);
+      return text;
+    }
+    scale /= 1024;
+  }
+  return std::to_string(bytes) + " B";
+}
+
 // True when an event at step n (time t) is due for an interval in seconds or in steps.
 bool due(std::uint64_t n, double t, double dt, double interval, std::int64_t every) {
   if (every > 0) return n % static_cast<std::uint64_t>(every) == 0;
@@ -214,6 +229,26 @@ void StepLoop::admit(const transport::Received& received, std::map<std::string, 
   waiting.erase(it);
 }
 
+// A node array (positions, forces or velocities: 24 bytes a node, one frame each) longer than
+// ZMQ_MAXMSGSIZE would end the connection without a word (docs/protocol.md 3.5). The node count
+// of CONFIG tells it before the first step: refused with ERROR `oversized` naming the limit.
+void StepLoop::refuse_oversized_nodes(const std::string& role, std::int64_t node_count) {
+  const std::size_t frame = static_cast<std::size_t>(node_count) * 3 * sizeof(double);
+  if (role == "fluid" || frame <= settings_.max_frame_bytes) return;
+  const std::string limit = "max_frame = " + size_text(settings_.max_frame_bytes);
+  const std::string got = std::to_string(node_count) + " nodes: node arrays of " + size_text(frame) + " (" +
+                          std::to_string(frame) + " bytes) a frame";
+  protocol::ErrorReport r{"coupler", role, "oversized", "CONFIG", "node arrays within " + limit, got,
+                          "coupler refused CONFIG from " + role + " (oversized): " + got + ", beyond " + limit +
+                              " ([coupling] max_frame)"};
+  try {
+    endpoint_.send(role, protocol::make_error(r));
+  } catch (const std::exception&) {
+  }
+  throw RunFault(role, 0, "announced " + got + ", beyond the coupler's " + limit,
+                 "raise [coupling] max_frame to at least " + size_text(frame) + " (docs/protocol.md 3.5)");
+}
+
 void StepLoop::queue_early(const std::string& from, protocol::Message m) {
   auto& queue = early_[from];
   auto& bytes = early_bytes_[from];
@@ -285,11 +320,14 @@ protocol::Message StepLoop::wait_for(const std::string& from, MessageType type, 
       stranger(*event, "during step " + std::to_string(current_step_));
       continue;
     }
+    // ZeroMQ drops a connection whose frame exceeds ZMQ_MAXMSGSIZE and reports only the
+    // disconnect (docs/protocol.md 3.5): the message says that it may have been that.
     if (auto* lost = std::get_if<transport::PeerLost>(&*event))
-      throw RunFault(lost->peer, current_step_, lost->describe(),
-                     "see the log of " + lost->peer + " (a frame longer than the coupler's limit of " +
-                         std::to_string(settings_.max_frame_bytes) + " bytes also ends its connection, "
-                         "docs/protocol.md 3.5)");
+      throw RunFault(lost->peer, current_step_,
+                     lost->describe() + " (or it sent a frame beyond max_frame = " +
+                         size_text(settings_.max_frame_bytes) + ", which ZeroMQ drops with the connection)",
+                     "see the log of " + lost->peer + "; if it was still running, raise [coupling] max_frame "
+                     "(docs/protocol.md 3.5)");
     if (auto* rejected = std::get_if<transport::Rejected>(&*event)) {
       send(rejected->from, protocol::make_error(rejected->error, transport::coupler_role, rejected->from));
       throw RunFault(rejected->from, current_step_, std::string("sent a message the coupler refused: ") +
@@ -387,6 +425,7 @@ void StepLoop::handshake() {
     if (m.type() == MessageType::config && !accepted.count(received.from)) {
       accepted[received.from] = protocol::read_config(m);
       entry_.config(received.from, accepted[received.from]);
+      refuse_oversized_nodes(received.from, accepted[received.from].node_count);
       node_counts_[received.from] = accepted[received.from].node_count;
       std::cout << "coupler: " << transport::printable_id(accepted[received.from].summary) << "\n";
     } else if (m.type() == MessageType::abort || m.type() == MessageType::error) {

@@ -161,7 +161,7 @@ struct Outcome {
 };
 
 void run(Outcome& o, const fs::path& dir, const Spoil& fluid_spoil, const Spoil& membrane_spoil,
-         std::int64_t checkpoint_every = 0) {
+         std::int64_t checkpoint_every = 0, std::size_t max_frame_bytes = std::size_t{1} << 30) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   transport::FakeNetwork net(session);
@@ -175,6 +175,7 @@ void run(Outcome& o, const fs::path& dir, const Spoil& fluid_spoil, const Spoil&
   s.checkpoint_every = checkpoint_every;
   s.run_directory = dir;
   s.scene_sha256 = std::string(64, 'c');
+  s.max_frame_bytes = max_frame_bytes;
   s.connect_timeout = std::chrono::milliseconds(5000);
   s.step_timeout = std::chrono::milliseconds(5000);
   std::thread tf([&] { play(*fluid, fluid_spoil, o.fluid); });
@@ -253,6 +254,20 @@ TEST(EntryChecks, AbsurdConfigIsRefusedAtTheHandshake) {
     run(o, scratch("node-count"), {}, config([bad](protocol::ConfigAccepted& c) { c.node_count = bad; }));
     expect_blamed(o, o.membrane, "membrane/0", 0, {"node_count"});
   }
+}
+
+// A membrane whose node arrays would exceed ZMQ_MAXMSGSIZE is refused at CONFIG naming the limit
+// (docs/protocol.md 3.5), instead of a "peer lost" at its first POSITIONS_FORCES. Fails with the
+// call of refuse_oversized_nodes in StepLoop::handshake dropped (the run then completes).
+TEST(EntryChecks, NodeArraysBeyondMaxFrameAreRefusedAtConfig) {
+  Outcome o;
+  // 3000 nodes: 72000-byte arrays, beyond 64 KiB.
+  run(o, scratch("max-frame"), {}, config([](protocol::ConfigAccepted& c) { c.node_count = 3000; }), 0, 65536);
+  expect_blamed(o, o.membrane, "membrane/0", 0, {"max_frame = 64 KiB", "3000 nodes"}, "oversized");
+  EXPECT_NE(o.fault->fix().find("[coupling] max_frame"), std::string::npos) << o.fault->fix();
+  Outcome fits;  // 2 nodes fit
+  run(fits, scratch("max-frame-fits"), {}, {}, 0, 65536);
+  EXPECT_FALSE(fits.fault.has_value()) << fits.fault->what();
 }
 
 TEST(EntryChecks, TheCheckpointHasAManifestWithEveryFile) {

@@ -111,6 +111,7 @@ class StepLoop {
   bool may_tell_stranger(const std::string& from);
   void reply_to_stranger(const std::string& from, const std::string& address, const protocol::ErrorReport& r,
                          const std::string& what);
+  void refuse_oversized_nodes(const std::string& role, std::int64_t node_count);
   void queue_early(const std::string& from, protocol::Message m);
   protocol::Message wait_for(const std::string& from, protocol::MessageType type, std::uint64_t step);
   void send(const std::string& to, const protocol::Message& m);
