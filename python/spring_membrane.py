@@ -335,6 +335,9 @@ class SpringMembrane:
                    f"(k = {self.net.k:.3g} N/m, kV = {self.net.kv:.3g} N/m, parameters \"{parameter_set}\")")
         print(summary, flush=True)
         link.send(pp.Message("CONFIG", map={"node_count": len(self.net.x), "dt_max": 0.0, "summary": summary}))
+        # compute_s counts from CONFIG, as the coupler's wall clock does from the first STEP
+        # (docs/protocol.md 4.2): the setup and a restore before it are not part of the run.
+        self.started, self.waiting = time.monotonic(), 0.0
 
     def file_role(self):
         return self.link.role.replace("/", "_")
@@ -349,6 +352,10 @@ class SpringMembrane:
             if msg.type == "BYE":
                 self.link.send(pp.bye("done"))
                 return
+            if msg.type == "ERROR":  # docs/protocol.md 6: logged, never answered; the ABORT follows
+                print(f"{self.link.role}: the coupler refused a message: {msg.map.get('reason', '')}",
+                      file=sys.stderr, flush=True)
+                continue
             if msg.type not in handlers:
                 self.link.send(pp.error(self.link.role, "coupler", pp.DecodeError(
                     "unexpected_type", msg.type, "STEP, VELOCITIES, OUTPUT, CHECKPOINT or BYE", msg.type)))
