@@ -39,6 +39,7 @@
 #include "plexus/io/files.hpp"
 #include "plexus/membrane/dynamics.hpp"
 #include "plexus/membrane/measures.hpp"
+#include "plexus/membrane/reference_mesh.hpp"
 #include "plexus/membrane/scene.hpp"
 #include "plexus/membrane/topology.hpp"
 #include "process.hpp"
@@ -386,6 +387,19 @@ int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string 
         fs::create_directories((out / file).parent_path());
         fs::copy_file(scene_path.parent_path() / file, out / file, fs::copy_options::overwrite_existing);
       }
+  }
+  // The cells' reference meshes, which the coupler attaches to the membrane's WELCOME
+  // (docs/protocol.md 4.1.2): built here, where the membrane's generators are linked, since the
+  // coupler knows no mechanics. A restart keeps the run's own (rewritten only if missing).
+  if (cs.has_cells) {
+    ConfigNode membrane_root(doc.root, "");
+    const membrane::MembraneScene m = membrane::read_membrane_scene(membrane_root, scene_path.parent_path());
+    for (std::size_t i = 0; i < m.cells.size(); ++i) {
+      const fs::path path = out / membrane::reference_mesh_name(i);
+      if (!restart.empty() && fs::exists(path)) continue;
+      fs::create_directories(path.parent_path());
+      io::write_file_atomically(path, membrane::reference_mesh_text(m.cells[i].mesh));
+    }
   }
   if (restart.empty() && cs.has_fluid) {
     ConfigNode fluid_root(doc.root, "");

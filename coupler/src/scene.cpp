@@ -40,7 +40,8 @@ static std::size_t parse_frame_size(ConfigNode& c, const std::string& text) {
   const double bytes = value * units.at(unit);
   if (!(bytes >= 65536.0 && bytes <= 4294967296.0))
     c.fail("max_frame", "\"" + text + "\" is outside 64 KiB to 4 GiB",
-           "give the longest frame a participant sends: 48 bytes a membrane node per array, e.g. \"256 MiB\"");
+           "give the longest frame a participant sends: 24 bytes a membrane node (positions, forces and "
+           "velocities are one frame each), e.g. \"256 MiB\"");
   return static_cast<std::size_t>(bytes);
 }
 
@@ -172,6 +173,21 @@ std::vector<std::string> attached_files(const toml::table& root, const std::stri
                         "put the file in or below the folder of the scene file and give its relative path");
     if (std::find(files.begin(), files.end(), p.string()) == files.end()) files.push_back(p.string());
   }
+  return files;
+}
+
+std::vector<std::string> reference_mesh_files(const toml::table& root, const std::filesystem::path& run_directory) {
+  const toml::array* cells = root["cells"].as_array();
+  std::vector<std::string> files, missing;
+  for (std::size_t i = 0; cells && i < cells->size(); ++i) {
+    const std::string name = "reference_meshes/cell_" + std::to_string(i) + ".ply";
+    (std::filesystem::is_regular_file(run_directory / name) ? files : missing).push_back(name);
+  }
+  if (!files.empty() && !missing.empty())
+    throw Error("the run directory " + run_directory.string() + " holds " + files.front() + " but not " +
+                    missing.front() + " (one reference mesh per [[cells]] entry)",
+                "start the run with plexus run, which writes every cell's reference mesh, or remove the folder "
+                "reference_meshes to let plexus-membrane build the cells from the scene");
   return files;
 }
 

@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 
 #include <cmath>
+#include <fstream>
 #include <limits>
 #include <iostream>
 
@@ -17,6 +18,7 @@
 #include "plexus/membrane/mobility.hpp"
 #include "plexus/membrane/dynamics.hpp"
 #include "plexus/membrane/measures.hpp"
+#include "plexus/membrane/reference_mesh.hpp"
 #include "plexus/membrane/scene.hpp"
 #include "plexus/membrane/topology.hpp"
 #include "plexus/membrane/tweezers.hpp"
@@ -42,6 +44,7 @@ class MembraneParticipant {
     const ConfigDocument doc = load_config_string(link.config(), "WELCOME config");
     ConfigNode root(doc.root, "");
     MembraneScene scene = read_membrane_scene(root, link.scene_dir());
+    const std::size_t attached = adopt_reference_meshes(scene);
     loads_ = scene.loads;
     if (scene.cells.size() > 1) cell_repulsion_ = scene.cell_repulsion;
     implicit_ = scene.implicit;
@@ -60,7 +63,9 @@ class MembraneParticipant {
     forces_.resize(3 * nodes);
     if (link.restart_directory()) restore(*link.restart_directory());
     std::cout << "membrane: " << cells_.size() << " cells, " << nodes << " nodes, parameters \""
-              << scene.parameter_set << "\"\n" << std::flush;
+              << scene.parameter_set << "\""
+              << (attached ? ", meshes from the WELCOME's reference_meshes" : ", meshes built from the config") << "\n"
+              << std::flush;
     link.accept({static_cast<std::int64_t>(nodes), 0.0,
                  link.role() + " ready: " + std::to_string(cells_.size()) + " cells, " + std::to_string(nodes) + " nodes"});
   }
@@ -89,6 +94,51 @@ class MembraneParticipant {
   }
 
  private:
+  // The cells' reference meshes attached to WELCOME (docs/protocol.md 4.1.2): the node order on
+  // the wire is the attachment's. Each must be the cell the config describes (same nodes and
+  // triangles, every node within 1 nm), else ERROR bad_value naming the attachment. Without any
+  // (a coupler of protocol 1.1, or one started without plexus run) the cells are built from the
+  // config as before. Returns the number adopted.
+  std::size_t adopt_reference_meshes(MembraneScene& scene) {
+    constexpr double tolerance = 1e-9;  // m
+    std::size_t found = 0;
+    std::string missing;
+    for (std::size_t i = 0; i < scene.cells.size(); ++i) {
+      const std::string name = reference_mesh_name(i);
+      std::ifstream in(link_.scene_dir() / name, std::ios::binary);
+      if (!in) {
+        if (missing.empty()) missing = name;
+        continue;
+      }
+      ++found;
+      const std::string text{std::istreambuf_iterator<char>(in), {}};
+      Mesh mesh;
+      std::string got;
+      try {
+        mesh = parse_reference_mesh(std::as_bytes(std::span<const char>(text.data(), text.size())), name);
+        const std::string why = reference_mesh_mismatch(mesh, scene.cells[i].mesh, tolerance);
+        if (!why.empty()) got = "the attachment " + name + " is not the cell the config describes: " + why;
+      } catch (const Error& e) {
+        got = e.what();
+      }
+      if (!got.empty()) refuse_attachment(got);
+      scene.cells[i].mesh = std::move(mesh);
+    }
+    if (found > 0 && !missing.empty())
+      refuse_attachment("the WELCOME attaches " + std::to_string(found) + " reference meshes for " +
+                        std::to_string(scene.cells.size()) + " cells: no " + missing);
+    return found;
+  }
+
+  [[noreturn]] void refuse_attachment(const std::string& got) {
+    const protocol::ErrorReport r{link_.role(), transport::coupler_role, std::string(coupler::bad_value_fault),
+                                  "WELCOME", "one reference mesh per cell, the cell of the config (docs/protocol.md 4.1.2)",
+                                  got, link_.role() + " refused WELCOME from coupler (bad_value): " + got};
+    link_.refuse(r);
+    throw participant::Refused(r.reason, "send each cell's reference mesh as plexus run writes it "
+                                         "(reference_meshes/cell_<i>.ply), or none");
+  }
+
   // STEP n (or, with streamed steps, VELOCITIES n-1): F(X_n) of every cell, sent with X_n as one
   // array of all nodes.
   void send_forces(std::uint64_t step, double time, double dt) {

@@ -2,3 +2,4 @@ plexus_test(test_membrane_topology SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_topolo
 plexus_test(test_membrane_generators SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_generators.cpp LIBS plexus::membrane)
 plexus_test(test_membrane_measures SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_measures.cpp LIBS plexus::membrane)
 plexus_test(test_membrane_mesh_io SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_mesh_io.cpp LIBS plexus::membrane)
+plexus_test(test_membrane_reference_mesh SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_reference_mesh.cpp LIBS plexus::membrane)

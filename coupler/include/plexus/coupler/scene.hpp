@@ -68,4 +68,11 @@ std::string participant_config(const toml::table& root, const std::string& role)
 // Throws ConfigError for an absolute path or one that leaves the scene's folder.
 std::vector<std::string> attached_files(const toml::table& root, const std::string& role);
 
+// The cells' reference meshes that `plexus run` writes into the run directory, named
+// reference_meshes/cell_<i>.ply for each [[cells]] entry i (docs/protocol.md 4.1.2; the name of
+// membrane/reference_mesh.hpp): the coupler attaches them to the membrane's WELCOME under these
+// names. All of them, or none when none is there (a coupler started by hand); throws plexus::Error
+// when only some are.
+std::vector<std::string> reference_mesh_files(const toml::table& root, const std::filesystem::path& run_directory);
+
 }  // namespace plexus::coupler
