@@ -405,6 +405,30 @@ std::vector<NamedCase> participant_cases() {
          }
          return true;
        }},
+      // A reference mesh (docs/protocol.md 4.1.2) that is malformed, or that is not the cell its
+      // config describes, is refused naming the attachment. Only for a membrane that adopts the
+      // meshes (a 1.1 reader ignores them and fails this case); SKIP for the fluid. Watched failing
+      // with plexus-membrane's adopt_reference_meshes call dropped (CONFIG follows).
+      {"bad-reference-mesh",
+       [](const Target& t) {
+         if (t.role == "fluid") return false;
+         const std::string header =
+             "ply\nformat ascii 1.0\nelement vertex 4\nproperty double x\nproperty double y\nproperty double z\n"
+             "element face 4\nproperty list uchar int vertex_indices\nend_header\n";
+         const std::string tetra = header + "0 0 0\n1e-06 0 0\n0 1e-06 0\n0 0 1e-06\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
+         for (const auto& [what, text] : std::vector<std::pair<std::string, std::string>>{
+                  {"truncated", header + "0 0 0\n1e-06 0"}, {"another cell (a tetrahedron)", tetra}}) {
+           Welcome w = welcome_for(t);
+           w.image_name = "reference_meshes/cell_0.ply";
+           w.image.assign(text.begin(), text.end());
+           try {
+             welcome_refused(t, w, {}, "bad_value", {"reference_meshes/cell_0.ply"});
+           } catch (const Fail& f) {
+             throw Fail(what + " mesh: " + f.what());
+           }
+         }
+         return true;
+       }},
       {"unknown-section",
        [](const Target& t) {
          Welcome w = welcome_for(t);

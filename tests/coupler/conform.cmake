@@ -51,3 +51,13 @@ if(TARGET plexus-conform AND TARGET plexus-fluid AND TARGET plexus-membrane)
                          PROPERTIES LABELS integration TIMEOUT 60 FAIL_REGULAR_EXPRESSION "FAIL ")
   endforeach()
 endif()
+
+# Protocol 1.2: a malformed or foreign reference mesh is refused by plexus-membrane, which adopts
+# the meshes (docs/protocol.md 4.1.2); not registered for participants that ignore them.
+if(TARGET plexus-conform AND TARGET plexus-membrane)
+  add_test(NAME conform_membrane_bad-reference-mesh
+           COMMAND plexus-conform participant --program $<TARGET_FILE:plexus-membrane> --role membrane/0
+                   --scene ${CMAKE_CURRENT_LIST_DIR}/scenes/conform_membrane.toml --case bad-reference-mesh)
+  set_tests_properties(conform_membrane_bad-reference-mesh PROPERTIES LABELS integration TIMEOUT 60
+                       FAIL_REGULAR_EXPRESSION "FAIL ")
+endif()
