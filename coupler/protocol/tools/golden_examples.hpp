@@ -5,7 +5,9 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "plexus/protocol/codec.hpp"
@@ -22,6 +24,16 @@ inline constexpr std::array<double, 6> velocities = {1.0e-4, 0.0, -2.5e-5, 3.0e-
 inline constexpr std::array<std::byte, 4> geometry = {std::byte{0x00}, std::byte{0x01}, std::byte{0xff},
                                                       std::byte{0x7f}};
 
+// A reference mesh attachment (docs/protocol.md 4.1.2): a tetrahedron, as write_ply writes it
+// (tests/membrane/test_reference_mesh.cpp checks that it does).
+inline constexpr std::string_view reference_mesh =
+    "ply\nformat ascii 1.0\n"
+    "comment plexus membrane mesh: lengths in metres, triangles counter-clockwise seen from outside\n"
+    "element vertex 4\nproperty double x\nproperty double y\nproperty double z\n"
+    "element face 4\nproperty list uchar int vertex_indices\nend_header\n"
+    "0 0 0\n1e-06 0 0\n0 1e-06 0\n0 0 1e-06\n"
+    "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
+
 struct Example {
   std::string file;  // golden/<file>.bin
   Message message;
@@ -37,7 +49,10 @@ inline std::vector<Example> examples() {
   std::vector<Example> e;
   e.push_back({"hello", stamped(make_hello({"membrane/0", "plexus 0.1.0", {"checkpoint", "output", std::string(streamed_steps)}}), 0, 0)});
   e.push_back({"welcome", stamped(make_welcome({session, "[cells]\ncount = 1\n", "SI", true},
-                                               {Field::borrow_bytes("geometry", geometry)}),
+                                               {Field::borrow_bytes("geometry", geometry),
+                                                Field::borrow_bytes("reference_meshes/cell_0.ply",
+                                                                    std::as_bytes(std::span<const char>(
+                                                                        reference_mesh.data(), reference_mesh.size())))}),
                                   session, 0)});
   e.push_back({"config", stamped(make_config({642, 1.0e-7, "642 nodes, Skalak"}), session, 1)});
   e.push_back({"step", stamped(make_step(12, 1.2e-6, 1.0e-7), session, 3)});
@@ -46,10 +61,12 @@ inline std::vector<Example> examples() {
                        session, 4)});
   e.push_back({"velocities", stamped(make_velocities(12, 1.2e-6, 1.0e-7, velocities, "membrane/0"), session, 5)});
   e.push_back({"step_done", stamped(make_step_done(13, 1.3e-6), session, 6)});
-  e.push_back({"checkpoint", stamped(make_checkpoint(100, 1.0e-5, "run/checkpoint-000100"), session, 7)});
-  e.push_back({"checkpoint_done", stamped(make_checkpoint_done(100, {"membrane-0.h5"}), session, 8)});
-  e.push_back({"output", stamped(make_output(100, 1.0e-5, "run/output"), session, 9)});
-  e.push_back({"output_done", stamped(make_output_done(100, {"cells-000100.h5", "cells.csv"}), session, 10)});
+  e.push_back({"checkpoint",
+               stamped(make_checkpoint(100, 1.0e-5, "/runs/channel/checkpoints/step_0000000100"), session, 7)});
+  e.push_back({"checkpoint_done", stamped(make_checkpoint_done(100, {"membrane_0.h5"}), session, 8)});
+  e.push_back({"output", stamped(make_output(100, 1.0e-5, "/runs/channel"), session, 9)});
+  e.push_back({"output_done",
+               stamped(make_output_done(100, {"/runs/channel/cell_0.csv", "/runs/channel/cells_00000100.h5"}), session, 10)});
   e.push_back({"error", stamped(make_error(DecodeError(DecodeFault::major_mismatch, "HELLO", "protocol 1.x",
                                                        "protocol 2.0"),
                                            "coupler", "membrane/0"),
