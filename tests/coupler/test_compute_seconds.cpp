@@ -37,7 +37,7 @@ protocol::Message decode(const std::vector<zmq::message_t>& parts) {
 
 }  // namespace
 
-// Fails with the reset of started_ and waiting_seconds_ in Participant::accept removed
+// Watched failing with the reset of started_ and waiting_seconds_ in Participant::accept removed
 // (compute_s then holds the 0.8 s of setup before CONFIG).
 TEST(ComputeSeconds, CountFromConfigNotFromWelcome) {
   zmq::context_t ctx;

@@ -13,6 +13,7 @@
 //   - entry_.checkpoint_files bypassed (protocol::read_files used directly) -> CheckpointDoneNamingAPathOutsideIsRefused
 //   - io::write_checkpoint_manifest dropped from StepLoop::checkpoint         -> TheCheckpointHasAManifestWithEveryFile
 //   - the is_regular_file check of EntryChecks::checkpoint_files dropped      -> CheckpointDoneNamingAFileNotWrittenIsRefused
+//   - refuse_oversized_nodes dropped from StepLoop::handshake                 -> NodeArraysBeyondMaxFrameAreRefusedAtConfig
 #include <gtest/gtest.h>
 
 #include <atomic>

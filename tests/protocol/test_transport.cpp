@@ -110,7 +110,7 @@ TEST(Fake, MalformedFramesBecomeRejectedNotCrashes) {
 
 // A frame refused before its sequence number was read (here a truncated STEP) leaves the
 // receiver expecting that number; the ABORT that follows still ends the run (docs/protocol.md 5).
-// Fails with the out_of_order exception for ABORT in transport/src/receive.hpp removed.
+// Watched failing with the out_of_order exception for ABORT in transport/src/receive.hpp removed.
 TEST(Fake, AbortAfterARefusedFrameIsReceivedWhateverItsSequence) {
   FakeNetwork network(77);
   auto coupler = network.endpoint(coupler_role);
