@@ -340,7 +340,8 @@ TEST(Strangers, HelloWhoseMapSaysAnotherMajorIsRefused) {
   ASSERT_EQ(told.size(), 1u);
   EXPECT_EQ(told[0].fault, "major_mismatch");
   EXPECT_NE(told[0].got.find("protocol_major 2"), std::string::npos) << told[0].got;
-  EXPECT_NE(told[0].expected.find("1.1"), std::string::npos) << told[0].expected;
+  EXPECT_NE(told[0].expected.find("1." + std::to_string(protocol::version_minor)), std::string::npos)
+      << told[0].expected;
 }
 
 // A participant's ABORT naming another origin ends the run naming the sender; everyone is told
