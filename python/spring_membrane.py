@@ -128,6 +128,35 @@ def icosphere(subdivisions, radius):
     return radius * np.array(nodes), np.array(triangles, dtype=np.int64)
 
 
+REFERENCE_MESH = re.compile(r"reference_meshes/cell_(0|[1-9][0-9]*)\.ply")
+
+
+def read_reference_mesh(data, name):
+    """A reference mesh attached to WELCOME (docs/protocol.md 4.1.2): ASCII PLY, N lines "x y z" in m
+    and M lines "3 a b c" (0-based, counter-clockwise seen from outside). Nodes (N, 3) and triangles
+    (M, 3); ValueError naming what is wrong."""
+    try:
+        lines = bytes(data).decode("ascii").split("\n")
+    except UnicodeDecodeError:
+        raise ValueError(f"the attachment {name} is not ASCII text") from None
+    if lines[:2] != ["ply", "format ascii 1.0"] or "end_header" not in lines:
+        raise ValueError(f"the attachment {name} is not an ASCII PLY file with an end_header line")
+    end = lines.index("end_header")
+    counts = {w[1]: w[2] for w in (line.split() for line in lines[2:end]) if len(w) == 3 and w[0] == "element"}
+    try:
+        n, m = int(counts["vertex"]), int(counts["face"])
+        body = lines[end + 1:]
+        x = np.array([[float(v) for v in body[i].split()] for i in range(n)], dtype=float).reshape(n, 3)
+        faces = np.array([[int(v) for v in body[n + i].split()] for i in range(m)], dtype=np.int64).reshape(m, 4)
+    except (KeyError, ValueError, IndexError) as e:
+        raise ValueError(f"the attachment {name} is truncated or malformed ({e})") from None
+    t = faces[:, 1:]
+    if np.any(faces[:, 0] != 3) or not np.all(np.isfinite(x)) or t.min(initial=0) < 0 or t.max(initial=0) >= n:
+        raise ValueError(f"the attachment {name} has a face that is not a triangle of its nodes, or a node "
+                         "that is not finite")
+    return x, t
+
+
 def edges_of(triangles):
     """Each undirected edge once, (E, 2)."""
     e = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
@@ -203,8 +232,11 @@ class SpringNetwork:
         return f
 
 
-def read_cells(config):
-    """The spring network of the WELCOME config ([membrane] and [[cells]] of the scene)."""
+def read_cells(config, meshes=None):
+    """The spring network of the WELCOME config ([membrane] and [[cells]] of the scene). `meshes`:
+    the reference meshes of the WELCOME by cell index, which replace the cells' shapes (any shape
+    then runs: docs/protocol.md 4.1.2)."""
+    meshes = meshes or {}
     membrane = dict(config.get("membrane", {}))
     parameter_set = membrane.pop("parameters", "human")
     if parameter_set not in PARAMETER_SETS:
@@ -223,6 +255,9 @@ def read_cells(config):
         raise Refusal(f"membrane: ks = {3 * gs} N/m and volume = {kv} N/m; fix: give ks > 0 and volume >= 0")
     cells = []
     for n, cell in enumerate(config.get("cells", [])):
+        if n in meshes:
+            cells.append(meshes[n])
+            continue
         where = f"cells[{n}]"
         cell = dict(cell)
         shape = cell.pop("shape", None)
@@ -328,7 +363,7 @@ class SpringMembrane:
             config = tomllib.loads(welcome.map["config"])
         except (KeyError, tomllib.TOMLDecodeError) as e:
             raise Refusal(f"the WELCOME config is not TOML ({e}); fix: use a plexus-coupler of the same version")
-        self.net, parameter_set = read_cells(config)
+        self.net, parameter_set = read_cells(config, self.reference_meshes(welcome, len(config.get("cells", []))))
         if self.restart:
             self.restore(self.restart)
         summary = (f"{link.role} ready: {self.net.cell_count} cells, {len(self.net.x)} nodes, spring network "
@@ -338,6 +373,30 @@ class SpringMembrane:
         # compute_s counts from CONFIG, as the coupler's wall clock does from the first STEP
         # (docs/protocol.md 4.2): the setup and a restore before it are not part of the run.
         self.started, self.waiting = time.monotonic(), 0.0
+
+    def reference_meshes(self, welcome, cell_count):
+        """The WELCOME's reference meshes (docs/protocol.md 4.1.2), by cell: all cells or none. A
+        malformed one is refused with ERROR bad_value naming the attachment."""
+        meshes, why = {}, None
+        for f in welcome.fields:
+            match = REFERENCE_MESH.fullmatch(f.name)
+            if not match:
+                continue
+            try:
+                meshes[int(match.group(1))] = read_reference_mesh(f.data.ravel(), f.name)
+            except ValueError as e:
+                why = str(e)
+                break
+        if why is None and meshes and set(meshes) != set(range(cell_count)):
+            why = f"the WELCOME attaches reference meshes for the cells {sorted(meshes)} of {cell_count}"
+        if why is not None:
+            self.link.send(pp.error(self.link.role, "coupler", pp.DecodeError(
+                "bad_value", "WELCOME", "one reference mesh per cell (docs/protocol.md 4.1.2)", why)))
+            raise Refusal(f"{self.link.role} refused WELCOME from coupler (bad_value): {why}; fix: send each "
+                          "cell's reference mesh as plexus run writes it, or none")
+        if meshes:
+            print(f"{self.link.role}: {len(meshes)} cells from the WELCOME's reference meshes", flush=True)
+        return meshes
 
     def file_role(self):
         return self.link.role.replace("/", "_")

@@ -17,6 +17,10 @@
 #include <thread>
 #include <vector>
 
+#include "plexus/common/config.hpp"
+#include "plexus/membrane/reference_mesh.hpp"
+#include "plexus/membrane/scene.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -109,13 +113,24 @@ class PythonMembrane : public ::testing::Test {
   fs::path dir_;
 };
 
-TEST_F(PythonMembrane, RunsTheShearSceneWithTheCppCouplerAndFluid) {
+// The shear scene run with the Python membrane; with `reference_meshes`, the run directory holds
+// the cell's reference mesh as plexus run writes it (docs/protocol.md 4.1.2), so the coupler attaches
+// it and the Python membrane takes its cell from it instead of its own icosphere.
+void run_and_check(const fs::path& dir_, bool reference_meshes) {
   const std::string endpoint = "ipc://" + (dir_ / "coupler.sock").string();
   const fs::path run = dir_ / "run";
+  const fs::path scene = source_dir / "tests/coupler/scenes/python_shear.toml";
+  if (reference_meshes) {
+    const plexus::ConfigDocument doc = plexus::load_config_file(scene.string());
+    plexus::ConfigNode root(doc.root, "");
+    const auto cells = plexus::membrane::read_membrane_scene(root, scene.parent_path()).cells;
+    fs::create_directories(run / "reference_meshes");
+    std::ofstream(run / plexus::membrane::reference_mesh_name(0)) << plexus::membrane::reference_mesh_text(cells[0].mesh);
+  }
   std::vector<Process> ps;
   ps.push_back(start("coupler",
                      {(bin_dir / "plexus-coupler").string(), "--scene",
-                      (source_dir / "tests/coupler/scenes/python_shear.toml").string(), "--out", run.string(),
+                      scene.string(), "--out", run.string(),
                       "--endpoint", endpoint},
                      dir_ / "coupler.log"));
   ps.push_back(start("fluid", {(bin_dir / "plexus-fluid").string(), "--connect", endpoint}, dir_ / "fluid.log"));
@@ -150,6 +165,15 @@ TEST_F(PythonMembrane, RunsTheShearSceneWithTheCppCouplerAndFluid) {
   }
   // The walls shear the cell: its surface area grows (a sphere is the least area for its volume).
   EXPECT_GT(rows.back()[5], rows[0][5] * (1 + 1e-4));
+  EXPECT_EQ(read_text(dir_ / "membrane.log").find("cells from the WELCOME's reference meshes") != std::string::npos,
+            reference_meshes)
+      << read_text(dir_ / "membrane.log");
 }
+
+TEST_F(PythonMembrane, RunsTheShearSceneWithTheCppCouplerAndFluid) { run_and_check(dir_, false); }
+
+// Watched failing with spring_membrane.py ignoring the attachments (no log line); fails too if
+// the coupler does not attach the mesh it finds in the run directory.
+TEST_F(PythonMembrane, TakesItsCellFromTheReferenceMesh) { run_and_check(dir_, true); }
 
 }  // namespace

@@ -60,6 +60,17 @@ check(bytes(welcome.field("geometry").data.ravel()) == b"\x00\x01\xff\x7f", "wel
 mesh = bytes(welcome.field("reference_meshes/cell_0.ply").data.ravel()).decode()
 check(mesh.startswith("ply\nformat ascii 1.0\n") and mesh.endswith("3 1 2 3\n"), "welcome reference mesh attachment")
 check(pp.decode(frames_of("step")).minor == pp.VERSION_MINOR == 2, "the golden files are of protocol 1.2")
+# The spring membrane's reader of reference meshes (docs/protocol.md 4.1.2) on the golden tetrahedron.
+import spring_membrane as sm  # noqa: E402
+x, t = sm.read_reference_mesh(mesh.encode(), "reference_meshes/cell_0.ply")
+check(np.array_equal(x, [[0, 0, 0], [1e-6, 0, 0], [0, 1e-6, 0], [0, 0, 1e-6]]), "reference mesh nodes")
+check(np.array_equal(t, [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]), "reference mesh triangles")
+for broken in [mesh[:len(mesh) // 2], mesh.replace("3 1 2 3", "3 1 2 9"), "hello\n"]:
+    try:
+        sm.read_reference_mesh(broken.encode(), "reference_meshes/cell_0.ply")
+        check(False, f"a malformed reference mesh was read: {broken[-30:]!r}")
+    except ValueError as e:
+        check("reference_meshes/cell_0.ply" in str(e), f"the refusal names the attachment: {e}")
 
 pf = pp.decode(frames_of("positions_forces"))
 check((pf.step, pf.time, pf.dt, pf.sequence) == (12, 1.2e-6, 1.0e-7, 4), "positions_forces header")
