@@ -5,6 +5,8 @@
 //                                      machine, relay their output, stop them cleanly
 //   plexus run ... --spin-up FILE      start from the developed flow in FILE (a spin_up.h5 of the same fluid)
 //   plexus run --restart DIR           resume the run in DIR from its last checkpoint
+//   plexus meshes SCENE.toml --out DIR   the cells' reference meshes into DIR/reference_meshes/ (plexus
+//                                      run writes them; for a coupler started by hand)
 //   plexus spin-up SCENE.toml --out DIR  only the fluid's spin-up, into DIR/spin_up.h5 (plexus run
 //                                      does it first for inlet-driven scenes with cells)
 //   plexus table DIR                   the time-point table of a run (also printed at the end of plexus run)
@@ -94,6 +96,23 @@ void check_cell_placement(const fluid::Geometry& g, const membrane::MembraneScen
 
 // Whether the scene's fluid is spun up before the run: [fluid] spin_up, by default for an
 // inlet-driven scene with cells (the cells are released into the developed flow).
+// The cells' reference meshes, which the coupler attaches to the membrane's WELCOME
+// (docs/protocol.md 4.1.2), into DIR/reference_meshes/: built here, where the membrane's generators
+// are linked, since the coupler knows no mechanics. With keep_existing, a file already there stays.
+// Returns the number of cells.
+std::size_t write_reference_meshes(const fs::path& scene_path, const fs::path& dir, bool keep_existing) {
+  const ConfigDocument doc = load_config_file(scene_path.string());
+  ConfigNode root(doc.root, "");
+  const membrane::MembraneScene m = membrane::read_membrane_scene(root, scene_path.parent_path());
+  for (std::size_t i = 0; i < m.cells.size(); ++i) {
+    const fs::path path = dir / membrane::reference_mesh_name(i);
+    if (keep_existing && fs::exists(path)) continue;
+    fs::create_directories(path.parent_path());
+    io::write_file_atomically(path, membrane::reference_mesh_text(m.cells[i].mesh));
+  }
+  return m.cells.size();
+}
+
 bool wants_spin_up(const fluid::FluidScene& f, bool has_cells) {
   const bool inlet = f.faces[0].kind == fluid::BoundaryKind::VelocityInlet;
   return f.spin_up.value_or(inlet && has_cells) && inlet;
@@ -388,19 +407,8 @@ int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string 
         fs::copy_file(scene_path.parent_path() / file, out / file, fs::copy_options::overwrite_existing);
       }
   }
-  // The cells' reference meshes, which the coupler attaches to the membrane's WELCOME
-  // (docs/protocol.md 4.1.2): built here, where the membrane's generators are linked, since the
-  // coupler knows no mechanics. A restart keeps the run's own (rewritten only if missing).
-  if (cs.has_cells) {
-    ConfigNode membrane_root(doc.root, "");
-    const membrane::MembraneScene m = membrane::read_membrane_scene(membrane_root, scene_path.parent_path());
-    for (std::size_t i = 0; i < m.cells.size(); ++i) {
-      const fs::path path = out / membrane::reference_mesh_name(i);
-      if (!restart.empty() && fs::exists(path)) continue;
-      fs::create_directories(path.parent_path());
-      io::write_file_atomically(path, membrane::reference_mesh_text(m.cells[i].mesh));
-    }
-  }
+  // A restart keeps the run's own reference meshes (rewritten only if missing).
+  if (cs.has_cells) write_reference_meshes(scene_path, out, !restart.empty());
   if (restart.empty() && cs.has_fluid) {
     ConfigNode fluid_root(doc.root, "");
     const fluid::FluidScene f = fluid::read_fluid_scene(fluid_root, scene_path.parent_path());
@@ -486,6 +494,11 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--run-dir-mode", run_dir_mode,
                       "mode of a new run directory (octal; its logs hold the session id, so 0700 by default)")
       ->capture_default_str();
+  auto* meshes_cmd = app.add_subcommand(
+      "meshes", "write the cells' reference meshes into DIR/reference_meshes/ (for a plexus-coupler started by hand)");
+  std::string meshes_scene, meshes_out;
+  meshes_cmd->add_option("scene", meshes_scene, "scene file (TOML)")->required()->check(CLI::ExistingFile);
+  meshes_cmd->add_option("--out", meshes_out, "run directory (the coupler's --out)")->required();
   std::string table_run;
   auto* table_cmd = app.add_subcommand("table", "print and write the time-point table of a (finished or interrupted) run");
   table_cmd->add_option("run", table_run, "run directory")->required()->check(CLI::ExistingDirectory);
@@ -513,6 +526,19 @@ int main(int argc, char** argv) {
       io::write_file_atomically(fs::path(compare_run) / "compare.csv", report::comparison_csv(c));
       std::cout << report::comparison_text(c) << "(written to " << (fs::path(compare_run) / "compare.csv").string()
                 << ")\n";
+      return 0;
+    }
+    if (*meshes_cmd) {
+      // A run directory made here is private, as plexus run and plexus-coupler make it (its logs
+      // will hold the session id, docs/protocol.md 8.1).
+      if (!fs::exists(meshes_out)) {
+        if (fs::path(meshes_out).has_parent_path()) fs::create_directories(fs::path(meshes_out).parent_path());
+        if (mkdir(meshes_out.c_str(), 0700) != 0 && errno != EEXIST)
+          throw Error("cannot create " + meshes_out + ": " + std::strerror(errno), "check that its parent is writable");
+      }
+      const std::size_t n = write_reference_meshes(meshes_scene, meshes_out, false);
+      std::cout << "plexus: " << n << " reference meshes in " << (fs::path(meshes_out) / "reference_meshes").string()
+                << "\n";
       return 0;
     }
     if (*spin_cmd) {

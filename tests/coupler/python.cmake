@@ -2,8 +2,8 @@
 # C++ coupler and fluid (docs/replace_membrane.md).
 if(TARGET plexus-coupler AND TARGET plexus-fluid)
   plexus_test(test_python_membrane SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_python_membrane.cpp
-              LIBS plexus::membrane LABEL integration TIMEOUT 60)
-  add_dependencies(test_python_membrane plexus-coupler plexus-fluid)
+              LABEL integration TIMEOUT 60)
+  add_dependencies(test_python_membrane plexus plexus-coupler plexus-fluid)
 endif()
 
 # Every participant case of plexus-conform against the Python membrane (docs/conformance.md).

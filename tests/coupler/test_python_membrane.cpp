@@ -17,10 +17,6 @@
 #include <thread>
 #include <vector>
 
-#include "plexus/common/config.hpp"
-#include "plexus/membrane/reference_mesh.hpp"
-#include "plexus/membrane/scene.hpp"
-
 namespace fs = std::filesystem;
 
 namespace {
@@ -113,19 +109,21 @@ class PythonMembrane : public ::testing::Test {
   fs::path dir_;
 };
 
-// The shear scene run with the Python membrane; with `reference_meshes`, the run directory holds
-// the cell's reference mesh as plexus run writes it (docs/protocol.md 4.1.2), so the coupler attaches
-// it and the Python membrane takes its cell from it instead of its own icosphere.
+// The shear scene run with the Python membrane; with `reference_meshes`, `plexus meshes` first
+// writes the cell's reference mesh into the run directory as plexus run does (docs/protocol.md
+// 4.1.2), so the coupler attaches it and the Python membrane takes its cell from it instead of its
+// own icosphere.
 void run_and_check(const fs::path& dir_, bool reference_meshes) {
   const std::string endpoint = "ipc://" + (dir_ / "coupler.sock").string();
   const fs::path run = dir_ / "run";
   const fs::path scene = source_dir / "tests/coupler/scenes/python_shear.toml";
   if (reference_meshes) {
-    const plexus::ConfigDocument doc = plexus::load_config_file(scene.string());
-    plexus::ConfigNode root(doc.root, "");
-    const auto cells = plexus::membrane::read_membrane_scene(root, scene.parent_path()).cells;
-    fs::create_directories(run / "reference_meshes");
-    std::ofstream(run / plexus::membrane::reference_mesh_name(0)) << plexus::membrane::reference_mesh_text(cells[0].mesh);
+    std::vector<Process> meshes{
+        start("meshes", {(bin_dir / "plexus").string(), "meshes", scene.string(), "--out", run.string()},
+              dir_ / "meshes.log")};
+    ASSERT_TRUE(wait_all(meshes, std::chrono::seconds(20)));
+    ASSERT_EQ(meshes[0].status, 0) << read_text(dir_ / "meshes.log");
+    ASSERT_TRUE(fs::is_regular_file(run / "reference_meshes/cell_0.ply")) << read_text(dir_ / "meshes.log");
   }
   std::vector<Process> ps;
   ps.push_back(start("coupler",
