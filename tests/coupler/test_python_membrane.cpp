@@ -109,13 +109,26 @@ class PythonMembrane : public ::testing::Test {
   fs::path dir_;
 };
 
-TEST_F(PythonMembrane, RunsTheShearSceneWithTheCppCouplerAndFluid) {
+// The shear scene run with the Python membrane; with `reference_meshes`, `plexus meshes` first
+// writes the cell's reference mesh into the run directory as plexus run does (docs/protocol.md
+// 4.1.2), so the coupler attaches it and the Python membrane takes its cell from it instead of its
+// own icosphere.
+void run_and_check(const fs::path& dir_, bool reference_meshes) {
   const std::string endpoint = "ipc://" + (dir_ / "coupler.sock").string();
   const fs::path run = dir_ / "run";
+  const fs::path scene = source_dir / "tests/coupler/scenes/python_shear.toml";
+  if (reference_meshes) {
+    std::vector<Process> meshes{
+        start("meshes", {(bin_dir / "plexus").string(), "meshes", scene.string(), "--out", run.string()},
+              dir_ / "meshes.log")};
+    ASSERT_TRUE(wait_all(meshes, std::chrono::seconds(20)));
+    ASSERT_EQ(meshes[0].status, 0) << read_text(dir_ / "meshes.log");
+    ASSERT_TRUE(fs::is_regular_file(run / "reference_meshes/cell_0.ply")) << read_text(dir_ / "meshes.log");
+  }
   std::vector<Process> ps;
   ps.push_back(start("coupler",
                      {(bin_dir / "plexus-coupler").string(), "--scene",
-                      (source_dir / "tests/coupler/scenes/python_shear.toml").string(), "--out", run.string(),
+                      scene.string(), "--out", run.string(),
                       "--endpoint", endpoint},
                      dir_ / "coupler.log"));
   ps.push_back(start("fluid", {(bin_dir / "plexus-fluid").string(), "--connect", endpoint}, dir_ / "fluid.log"));
@@ -150,6 +163,15 @@ TEST_F(PythonMembrane, RunsTheShearSceneWithTheCppCouplerAndFluid) {
   }
   // The walls shear the cell: its surface area grows (a sphere is the least area for its volume).
   EXPECT_GT(rows.back()[5], rows[0][5] * (1 + 1e-4));
+  EXPECT_EQ(read_text(dir_ / "membrane.log").find("cells from the WELCOME's reference meshes") != std::string::npos,
+            reference_meshes)
+      << read_text(dir_ / "membrane.log");
 }
+
+TEST_F(PythonMembrane, RunsTheShearSceneWithTheCppCouplerAndFluid) { run_and_check(dir_, false); }
+
+// Watched failing with spring_membrane.py ignoring the attachments (no log line); fails too if
+// the coupler does not attach the mesh it finds in the run directory.
+TEST_F(PythonMembrane, TakesItsCellFromTheReferenceMesh) { run_and_check(dir_, true); }
 
 }  // namespace

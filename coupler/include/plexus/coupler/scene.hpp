@@ -76,4 +76,11 @@ std::vector<std::string> attached_files(const toml::table& root, const std::stri
 // io::scene_sha256).
 std::vector<std::string> attached_files(const toml::table& root);
 
+// The cells' reference meshes that `plexus run` writes into the run directory, named
+// reference_meshes/cell_<i>.ply for each [[cells]] entry i (docs/protocol.md 4.1.2; the name of
+// membrane/reference_mesh.hpp): the coupler attaches them to the membrane's WELCOME under these
+// names. All of them, or none when none is there (a coupler started by hand); throws plexus::Error
+// when only some are.
+std::vector<std::string> reference_mesh_files(const toml::table& root, const std::filesystem::path& run_directory);
+
 }  // namespace plexus::coupler
