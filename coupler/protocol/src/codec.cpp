@@ -117,9 +117,13 @@ void write_map(Writer& w, const ControlMap& map) {
   }
 }
 
-ControlMap read_map(Reader& r, const std::string& about) {
+ControlMap read_map(Reader& r, const std::string& about, const Limits& limits) {
   ControlMap map;
   const std::uint32_t n = r.u32();
+  if (n > limits.max_map_entries) {
+    throw DecodeError(DecodeFault::oversized, about, "at most " + std::to_string(limits.max_map_entries) + " map entries",
+                      std::to_string(n) + " entries");
+  }
   for (std::uint32_t i = 0; i < n; ++i) {
     std::string key = r.str(r.u16(), "a map key");
     const std::uint8_t tag = r.u8();
@@ -275,7 +279,7 @@ Message decode(std::span<const std::span<const std::byte>> frames, const Limits&
     }
     descriptors.push_back(std::move(d));
   }
-  msg.map = read_map(r, about + " map");
+  msg.map = read_map(r, about + " map", limits);
   if (r.left() != 0) {
     throw DecodeError(DecodeFault::bad_map, about + " descriptors", "end of frame 1 after the map",
                       std::to_string(r.left()) + " trailing bytes");

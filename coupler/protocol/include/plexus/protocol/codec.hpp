@@ -18,6 +18,9 @@ inline constexpr std::uint8_t magic[4] = {'P', 'L', 'X', 'S'};
 struct Limits {
   std::size_t max_frame_bytes = std::size_t{1} << 30;  // any single frame, 1 GiB
   std::uint32_t max_fields = 64;
+  // Entries of a control map. Every message of docs/protocol.md 4 has fewer than 10; the limit
+  // bounds the work and the memory of decoding one (a frame of 1 MiB holds 150 000 entries).
+  std::uint32_t max_map_entries = 256;
 };
 
 // Frames of one encoded message. header and meta are owned; arrays view the payloads of
