@@ -1,6 +1,11 @@
 // What the fuzzer (test_fuzz.cpp) found, pinned down at the codec (docs/conformance.md, "Fuzzing"):
 //  - a control map of many distinct keys took quadratic time to decode (each key searched among
-//    the ones before): one stranger's message of 700 kB held plexus-coupler for minutes.
+//    the ones before): one stranger's message of 700 kB held plexus-coupler for minutes;
+//  - a refusal quoted the sender's bytes (a map key, a field name or unit) as they were, so a
+//    key holding a newline wrote a line of the stranger's choosing into coupler.log, e.g. the
+//    "coupler: run aborted: membrane/0" by which the launcher names a culprit (found while writing
+//    the fuzzer's check of the coupler's log: under the coupler's rate limit for strangers few
+//    random cases reach the log).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -38,6 +43,10 @@ protocol::DecodeError refusal(const Frames& frames) {
   throw std::runtime_error("the frames were decoded");
 }
 
+bool has_control_character(const std::string& s) {
+  return std::any_of(s.begin(), s.end(), [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; });
+}
+
 Frames with_map(std::uint32_t entries, const std::function<void(std::vector<std::byte>&, std::uint32_t)>& entry) {
   Frames f = frames_of(protocol::make_step_done(1, 1e-7));
   f[1].clear();
@@ -67,4 +76,41 @@ TEST(FuzzRegressions, AMapOfManyDistinctKeysIsRefusedAtOnce) {
   const Frames at_limit = with_map(protocol::Limits{}.max_map_entries, boolean_entry);
   std::vector<std::span<const std::byte>> spans(at_limit.begin(), at_limit.end());
   EXPECT_EQ(protocol::decode(spans).map.entries().size(), protocol::Limits{}.max_map_entries);
+}
+
+// Watched failing (this session): with about_/expected_/got_ stored as received in the
+// DecodeError constructor (message.cpp), what() holds the newline and the forged line.
+TEST(FuzzRegressions, WireBytesInARefusalArePrintable) {
+  const std::string forged = "x\ncoupler: run aborted: membrane/0 diverged\r\x1b[2K\xff";
+  // A map key with a tag that does not exist.
+  const protocol::DecodeError by_key = refusal(with_map(1, [&](std::vector<std::byte>& f, std::uint32_t) {
+    f.push_back(std::byte(forged.size()));
+    f.push_back(std::byte{0});
+    for (char c : forged) f.push_back(std::byte(static_cast<unsigned char>(c)));
+    f.push_back(std::byte{9});
+  }));
+  EXPECT_EQ(by_key.fault(), DecodeFault::bad_map);
+  // A field name with a dtype that does not exist.
+  const std::vector<double> one = {1, 2, 3};
+  protocol::Message m = protocol::make_velocities(1, 1e-7, 1e-7, one);
+  m.fields[0] = protocol::Field::copy({forged, protocol::DType::f64, 3, 1, "m/s"}, m.fields[0].bytes());
+  Frames f = frames_of(m);
+  f[1][2 + forged.size()] = std::byte{7};
+  const protocol::DecodeError by_name = refusal(f);
+  EXPECT_EQ(by_name.fault(), DecodeFault::field_mismatch);
+  // A unit of another name on a node array.
+  m.fields[0] = protocol::Field::copy({"velocities", protocol::DType::f64, 3, 1, forged}, m.fields[0].bytes());
+  std::optional<protocol::DecodeError> by_unit;
+  try {
+    protocol::read_node_data(m);
+  } catch (const protocol::DecodeError& e) {
+    by_unit = e;
+  }
+  ASSERT_TRUE(by_unit);
+  for (const protocol::DecodeError* e : std::vector<const protocol::DecodeError*>{&by_key, &by_name, &*by_unit}) {
+    const protocol::ErrorReport r = protocol::report(*e, "coupler", "intruder");
+    for (const std::string& text : {std::string(e->what()), r.reason, r.expected, r.got, r.message_type})
+      EXPECT_FALSE(has_control_character(text)) << text;
+    EXPECT_NE(std::string(e->what()).find("\\x0acoupler: run aborted"), std::string::npos) << e->what();
+  }
 }

@@ -91,16 +91,42 @@ std::string fix_for(DecodeFault fault) {
   return {};
 }
 
+// Text for a person made from wire bytes (a map key, a field name or unit): control characters and
+// bytes that are not UTF-8 as \xHH, so that a refusal quoting them cannot start a line of its own in
+// a log (a forged "coupler: run aborted: ..." for the launcher) or send invalid UTF-8 in an ERROR.
+std::string printable(std::string_view s) {
+  static const char* hex = "0123456789abcdef";
+  std::string out;
+  for (std::size_t i = 0; i < s.size();) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    std::size_t n = c < 0x80 ? 1 : (c & 0xe0) == 0xc0 ? 2 : (c & 0xf0) == 0xe0 ? 3 : (c & 0xf8) == 0xf0 ? 4 : 0;
+    bool utf8 = n > 1 && i + n <= s.size() && c >= 0xc2 && c <= 0xf4;
+    for (std::size_t k = 1; utf8 && k < n; ++k) utf8 = (static_cast<unsigned char>(s[i + k]) & 0xc0) == 0x80;
+    if (n == 1 && c >= 0x20 && c != 0x7f) {
+      out += static_cast<char>(c);
+    } else if (utf8) {
+      out.append(s.substr(i, n));
+    } else {
+      out += "\\x";
+      out += hex[c >> 4];
+      out += hex[c & 0xf];
+      n = 1;
+    }
+    i += n;
+  }
+  return out;
+}
+
 }  // namespace
 
 DecodeError::DecodeError(DecodeFault fault, std::string about, std::string expected, std::string got)
-    : plexus::Error(about + " refused (" + std::string(name(fault)) + "): expected " + expected +
-                        ", got " + got,
+    : plexus::Error(printable(about) + " refused (" + std::string(name(fault)) + "): expected " + printable(expected) +
+                        ", got " + printable(got),
                     fix_for(fault)),
       fault_(fault),
-      about_(std::move(about)),
-      expected_(std::move(expected)),
-      got_(std::move(got)) {}
+      about_(printable(about)),
+      expected_(printable(expected)),
+      got_(printable(got)) {}
 
 namespace {
 
