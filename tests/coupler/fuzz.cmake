@@ -1,7 +1,7 @@
 # Issue 12, the message fuzzer (docs/conformance.md, "Fuzzing"): fixed seeds (PLEXUS_FUZZ_SEED and
 # PLEXUS_FUZZ_CASES override) against plexus-coupler, plexus-fluid and plexus-membrane, idle and during a
-# live run. The generator is fuzz_messages.{hpp,cpp}; fuzz_support.{hpp,cpp} sends, injects strangers and
-# compares runs bit for bit.
+# live run, and another uid against a run. The generator is fuzz_messages.{hpp,cpp}; fuzz_support.{hpp,cpp}
+# sends, injects strangers and compares runs bit for bit.
 
 # What the fuzzer found, pinned down at the codec: quadratic map decoding, wire bytes quoted raw in refusals.
 if(TARGET plexus::protocol)
@@ -21,4 +21,9 @@ if(TARGET plexus-coupler AND TARGET plexus-fluid AND TARGET plexus-membrane AND 
   plexus_test(test_fuzz SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_fuzz.cpp LIBS plexus_fuzz_support
               LABEL integration TIMEOUT 240)
   add_dependencies(test_fuzz plexus plexus-coupler plexus-fluid plexus-membrane)
+
+  # Another uid (nobody) against a live run, over ipc and tcp; skips (with the reason) unless run as root.
+  plexus_test(test_other_uid SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_other_uid.cpp LIBS plexus_fuzz_support
+              LABEL integration TIMEOUT 240)
+  add_dependencies(test_other_uid plexus plexus-coupler plexus-fluid plexus-membrane)
 endif()
