@@ -3,9 +3,10 @@
 # live run, and another uid against a run. The generator is fuzz_messages.{hpp,cpp}; fuzz_support.{hpp,cpp}
 # sends, injects strangers and compares runs bit for bit.
 
-# What the fuzzer found, pinned down at the codec: quadratic map decoding, wire bytes quoted raw in refusals.
-if(TARGET plexus::protocol)
-  plexus_test(test_fuzz_regressions SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_fuzz_regressions.cpp LIBS plexus::protocol
+# What the fuzzer found, pinned down at the codec and the transport: quadratic map decoding, wire bytes
+# quoted raw in refusals, a stranger's sequence numbers left to a routing id.
+if(TARGET plexus::transport)
+  plexus_test(test_fuzz_regressions SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_fuzz_regressions.cpp LIBS plexus::transport
               LABEL unit TIMEOUT 60)
 endif()
 

@@ -5,16 +5,23 @@
 //    key holding a newline wrote a line of the stranger's choosing into coupler.log, e.g. the
 //    "coupler: run aborted: membrane/0" by which the launcher names a culprit (found while writing
 //    the fuzzer's check of the coupler's log: under the coupler's rate limit for strangers few
-//    random cases reach the log).
+//    random cases reach the log);
+//  - a stranger that used a planned role's routing id and left could leave its sequence numbers to
+//    that routing id, so that the participant's HELLO was refused.
 #include <gtest/gtest.h>
+
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
+#include <filesystem>
+#include <thread>
 #include <functional>
 #include <optional>
 
 #include "plexus/protocol/codec.hpp"
 #include "plexus/protocol/messages.hpp"
+#include "plexus/transport/zmq_endpoint.hpp"
 
 using namespace plexus;
 using protocol::DecodeFault;
@@ -113,4 +120,61 @@ TEST(FuzzRegressions, WireBytesInARefusalArePrintable) {
       EXPECT_FALSE(has_control_character(text)) << text;
     EXPECT_NE(std::string(e->what()).find("\\x0acoupler: run aborted"), std::string::npos) << e->what();
   }
+}
+
+// Found by Fuzz.IdleCouplerTakesStrangers with PLEXUS_FUZZ_SEED=2 and 3 (PLEXUS_FUZZ_CASES=5000):
+// a stranger with the routing id `fluid` sent a few messages and left before the coupler read
+// them; the coupler took the disconnect first (it knew no peer on that connection yet), then the
+// messages, and kept their sequence numbers for the routing id. The real fluid's HELLO was then
+// refused ("out_of_order: expected sequence number 5, got sequence number 0") and, had it been
+// taken, its WELCOME would have carried the sequence of the ERRORs sent to the stranger.
+// Watched failing (this session) without the reset at a HELLO of sequence 0 in
+// ZmqRouter::read_message (coupler/transport/src/zmq_endpoint.cpp).
+TEST(FuzzRegressions, AStrangerThatLeftLeavesNoSequenceToItsRoutingId) {
+  using namespace std::chrono_literals;
+  const std::string endpoint =
+      "ipc://" + (std::filesystem::temp_directory_path() / ("plexus-regress-" + std::to_string(::getpid()) + ".sock")).string();
+  zmq::context_t ctx;
+  transport::RouterOptions options;
+  options.session = 0x5e55;
+  transport::ZmqRouter router(ctx, endpoint, options);
+  auto send = [](zmq::socket_t& s, protocol::Message m, std::uint64_t session, std::uint64_t sequence) {
+    m.header.session = session;
+    m.header.sequence = sequence;
+    const Frames f = frames_of(m);
+    for (std::size_t i = 0; i < f.size(); ++i)
+      s.send(zmq::const_buffer(f[i].data(), f[i].size()), i + 1 < f.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+  };
+  {
+    zmq::socket_t stranger(ctx, zmq::socket_type::dealer);
+    stranger.set(zmq::sockopt::routing_id, "fluid");
+    stranger.set(zmq::sockopt::linger, 1000);
+    stranger.connect(endpoint);
+    for (std::uint64_t i = 0; i < 5; ++i) send(stranger, protocol::make_config({0, 1e-7, "a stranger"}), 0x5e55, i);
+  }
+  std::this_thread::sleep_for(300ms);  // its messages and its disconnect wait together
+  while (auto e = router.poll(300ms)) {
+    if (auto* r = std::get_if<transport::Received>(&*e)) try {  // as the coupler answers a stranger
+        router.send(r->from, protocol::make_error({"coupler", r->from, "unexpected_type", "CONFIG", "HELLO", "CONFIG", "a stranger"}));
+      } catch (const Error&) {
+        // it is gone
+      }
+  }
+  zmq::socket_t fluid(ctx, zmq::socket_type::dealer);
+  fluid.set(zmq::sockopt::routing_id, "fluid");
+  fluid.set(zmq::sockopt::linger, 0);
+  fluid.connect(endpoint);
+  send(fluid, protocol::make_hello({"fluid", "the fluid", {}}), 0, 0);
+  std::optional<transport::Event> hello;
+  for (int i = 0; i < 20 && !hello; ++i) hello = router.poll(100ms);
+  ASSERT_TRUE(hello);
+  if (auto* r = std::get_if<transport::Rejected>(&*hello)) FAIL() << "the fluid's HELLO was refused: " << r->error.what();
+  ASSERT_TRUE(std::holds_alternative<transport::Received>(*hello));
+  router.send("fluid", protocol::make_welcome({0x5e55, "", "SI", false}));
+  zmq::pollitem_t item{fluid.handle(), 0, ZMQ_POLLIN, 0};
+  ASSERT_EQ(zmq::poll(&item, 1, 2s), 1);
+  zmq::message_t header;
+  ASSERT_TRUE(fluid.recv(header));
+  EXPECT_EQ(protocol::decode_header({static_cast<const std::byte*>(header.data()), header.size()}).sequence, 0u)
+      << "the WELCOME to the fluid continues the sequence of the stranger's ERRORs";
 }

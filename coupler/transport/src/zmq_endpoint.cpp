@@ -135,6 +135,15 @@ std::shared_ptr<Parts> receive_parts(zmq::socket_t& socket) {
   return parts;
 }
 
+bool opens_conversation(const std::vector<std::span<const std::byte>>& frames) {
+  try {
+    const protocol::Header h = protocol::decode_header(frames.at(0));
+    return h.type == protocol::MessageType::hello && h.sequence == 0;
+  } catch (const std::exception&) {
+    return false;  // refused by to_event, with the reason
+  }
+}
+
 milliseconds remaining(Clock::time_point deadline) {
   return std::max(milliseconds(0), std::chrono::duration_cast<milliseconds>(deadline - Clock::now()));
 }
@@ -251,10 +260,29 @@ std::optional<Event> ZmqRouter::read_message() {
   if (parts.size() < 2) return std::nullopt;
   std::string from = parts[0].to_string();
   const int fd = zmq_msg_get(parts[1].handle(), ZMQ_SRCFD);
-  if (fd >= 0) peer_of_fd_[fd] = from;
+  if (fd >= 0) {
+    // One connection per routing id: forget the one it spoke on before (gone, its disconnect
+    // perhaps read before its last messages), so that a later connection given that descriptor
+    // is not taken for this routing id when it closes.
+    if (auto before = fd_of_peer_.find(from); before != fd_of_peer_.end() && before->second != fd)
+      if (auto p = peer_of_fd_.find(before->second); p != peer_of_fd_.end() && p->second == from) peer_of_fd_.erase(p);
+    if (auto p = peer_of_fd_.find(fd); p != peer_of_fd_.end() && p->second != from)
+      if (auto other = fd_of_peer_.find(p->second); other != fd_of_peer_.end() && other->second == fd)
+        fd_of_peer_.erase(other);
+    peer_of_fd_[fd] = from;
+    fd_of_peer_[from] = fd;
+  }
   std::vector<std::span<const std::byte>> frames;
   for (std::size_t i = 1; i < parts.size(); ++i) {
     frames.emplace_back(static_cast<const std::byte*>(parts[i].data()), parts[i].size());
+  }
+  // A HELLO of sequence 0 opens a conversation (docs/protocol.md 5): the routing id starts afresh
+  // in both directions. An earlier connection with that id (a stranger that left) may have left a
+  // sequence behind: its disconnect can be read before its last messages, and then nothing clears
+  // what they set.
+  if (opens_conversation(frames)) {
+    channels_.erase(from);
+    last_step_.erase(from);
   }
   auto& channel = channels_.try_emplace(from, session_).first->second;
   std::optional<std::uint64_t> step;
@@ -279,8 +307,12 @@ std::optional<Event> ZmqRouter::read_monitor() {
   PeerLost lost{peer->second, std::nullopt, "disconnected", 0, {}};
   lost.connection = static_cast<Connection>(event->value) + 1;
   if (auto step = last_step_.find(lost.peer); step != last_step_.end()) lost.last_step = step->second;
-  channels_.erase(lost.peer);
-  last_step_.erase(lost.peer);
+  // The conversation ends with the connection it is held on, not with another that once had the id.
+  if (auto current = fd_of_peer_.find(lost.peer); current != fd_of_peer_.end() && current->second == event->value) {
+    channels_.erase(lost.peer);
+    last_step_.erase(lost.peer);
+    fd_of_peer_.erase(current);
+  }
   peer_of_fd_.erase(peer);
   return lost;
 }

@@ -92,6 +92,7 @@ class ZmqRouter final : public Endpoint {
   std::map<std::string, protocol::Channel> channels_;
   std::map<std::string, std::uint64_t> last_step_;
   std::map<int, std::string> peer_of_fd_;  // from ZMQ_SRCFD of received messages
+  std::map<std::string, int> fd_of_peer_;  // the connection a routing id spoke on last
   std::string ipc_path_;  // the socket file of an ipc:// endpoint, removed with the router
   ReleaseCounter borrowed_;
   bool in_place_;  // arrays decoded in their received frames: not over inproc://, where a frame is
