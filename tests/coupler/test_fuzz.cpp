@@ -222,18 +222,20 @@ bool decodes_as(const Frames& frames, MessageType type) {
 
 // An exit after a case from the program's own coupler: non-zero and naming a cause (0 only when
 // the case was a BYE, which it answers and exits).
+// The last line a program wrote that is not the fix of the line before: the cause of its exit.
+std::string cause_line(std::string out) {
+  for (;;) {
+    while (!out.empty() && out.back() == '\n') out.pop_back();
+    const std::size_t nl = out.rfind('\n');
+    std::string last = out.substr(nl == std::string::npos ? 0 : nl + 1);
+    if (!last.starts_with("  fix:") || nl == std::string::npos) return last;
+    out.resize(nl);
+  }
+}
+
 void judge_exit(PlayedCoupler& pc, const Case& c, const std::string& about, Tally& tally) {
   const int status = *pc.status();
-  {
-    std::string out = pc.output();
-    while (!out.empty() && out.back() == '\n') out.pop_back();
-    std::string last = out.substr(out.rfind('\n') == std::string::npos ? 0 : out.rfind('\n') + 1);
-    if (last.starts_with("  fix:")) {  // the cause is the line before its fix
-      out.resize(out.rfind('\n') == std::string::npos ? 0 : out.rfind('\n'));
-      last = out.substr(out.rfind('\n') == std::string::npos ? 0 : out.rfind('\n') + 1);
-    }
-    ++tally.causes["exit " + std::to_string(status) + ": " + last.substr(0, 160)];
-  }
+  ++tally.causes["exit " + std::to_string(status) + ": " + cause_line(pc.output()).substr(0, 160)];
   EXPECT_LT(status, 128) << about << ": " << pc.role() << " died of signal " << status - 128 << ": " << pc.tail();
   if (status == 0) {
     EXPECT_TRUE(decodes_as(c.frames, MessageType::bye)) << about << ": " << pc.role() << " exited 0: " << pc.tail();
@@ -313,8 +315,9 @@ void fuzz_running(PlayedCoupler& pc, fuzz::Generator& gen, std::size_t cases, st
       judge_exit(pc, c, about, tally);
       // docs/protocol.md 6: a message it cannot read is answered with ERROR, and the receiver waits
       // for the coupler's ABORT; only a message it could read (an ABORT, a BYE, an OUTPUT it cannot
-      // write) may end it.
-      if (refusal)
+      // write) may end it, or the state earlier cases left (forces of 1e300 N, finite, make the fluid
+      // unstable at its next stability check, which the probe step may reach).
+      if (refusal && cause_line(pc.output()).find(refusal->what()) != std::string::npos)
         ADD_FAILURE() << about << ": " << pc.role() << " exited after a message its codec refuses ("
                       << refusal->what() << ") instead of answering ERROR and going on: " << pc.tail();
       pc.start();
