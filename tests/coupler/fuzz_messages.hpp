@@ -54,7 +54,7 @@ struct Settings {
   double scale = 1.0;  // PLEXUS_FUZZ_CASES / the suite's default total
 };
 Settings settings_from_environment(std::uint64_t default_seed);
-inline constexpr std::size_t default_total_cases = 1080;  // over the fuzz tests of test_fuzz.cpp
+inline constexpr std::size_t default_total_cases = 1128;  // over the fuzz tests of test_fuzz.cpp
 std::size_t scaled(std::size_t cases, const Settings& s);  // at least 1
 
 class Generator {

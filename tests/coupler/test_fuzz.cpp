@@ -295,11 +295,23 @@ void fuzz_running(PlayedCoupler& pc, fuzz::Generator& gen, std::size_t cases, st
       errors.clear();
     }
     const auto bases = running_bases(pc, k);
-    const protocol::Message& base = bases[gen.below(bases.size())];
-    const bool writes = base.type() == MessageType::output || base.type() == MessageType::checkpoint;
-    const Family family = writes ? header_families[gen.below(std::size(header_families))]
-                                 : static_cast<Family>(i % fuzz::family_count);
-    const Case c = gen.mutate(base, family);
+    // First the run's STEP and node data (POSITIONS_FORCES, VELOCITIES) cut at every frame
+    // boundary and every header field boundary, then random cases.
+    const auto step_cuts = gen.boundary_truncations(bases[bases.size() - 4]);
+    const auto node_cuts = gen.boundary_truncations(bases[bases.size() - 3]);
+    std::optional<Case> chosen;
+    if (i < step_cuts.size()) {
+      chosen = step_cuts[i];
+    } else if (i < step_cuts.size() + node_cuts.size()) {
+      chosen = node_cuts[i - step_cuts.size()];
+    } else {
+      const protocol::Message& base = bases[gen.below(bases.size())];
+      const bool writes = base.type() == MessageType::output || base.type() == MessageType::checkpoint;
+      const Family family = writes ? header_families[gen.below(std::size(header_families))]
+                                   : static_cast<Family>(i % fuzz::family_count);
+      chosen = gen.mutate(base, family);
+    }
+    const Case& c = *chosen;
     const std::string about = describe(i, c, seed);
     const auto refusal = pc.send(c.frames);
     const auto end = mid_step ? pc.end_step(k, errors) : pc.probe(errors);
@@ -573,5 +585,84 @@ TEST(Fuzz, LiveRunIsUndisturbed) {
   EXPECT_GT(stranger_lines(run / "coupler.log"), 0u) << "no stranger reached the coupler";
   std::cout << "live run: " << stranger_lines(run / "coupler.log") << " log lines on strangers, " << compared << " result files bit-identical; undisturbed run " << alone_s << " s, in all "
             << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s" << std::endl;
+  if (!HasFailure()) fs::remove_all(dir);
+}
+
+// plexus-coupler against its own fluid (welcomed, played by the test), one coupler a case: a
+// fuzzed CONFIG, or a fuzzed message after the first STEP (made from the golden examples, the
+// participant's STEP_DONE and CONFIG, stamped with the session and sequence the coupler expects).
+// The coupler takes it (and still runs 1 s later) or ends the run: exit non-zero, by itself, within
+// 10 s, its ABORT and its log naming the sender `fluid`, never itself ("coupler (an internal error)")
+// nor the golden ABORT's and ERROR's origin key (membrane/0), sent as they are in cases 1 and 2.
+// Watched failing (this session): with the ABORT's origin key as the RunFault's origin in
+// StepLoop::wait_for, case 1 "does not name the fluid".
+TEST(Fuzz, CouplerFromItsFluid) {
+  const fuzz::Settings s = settings();
+  const std::uint64_t seed = s.seed + 8;
+  fuzz::Generator gen(seed);
+  const fs::path dir = test::fresh_directory("fuzz-own-fluid");
+  const std::size_t cases = fuzz::scaled(48, s);
+  int taken = 0, ended = 0;
+  for (std::size_t i = 0; i < cases; ++i) {
+    const fs::path work = dir / std::to_string(i);
+    conform::Program coupler = start_coupler(work);
+    ASSERT_TRUE(fuzz::wait_for_text(work / "coupler.log", "listening on", 20s)) << coupler.output();
+    zmq::context_t ctx;
+    conform::RawPeer fluid = conform::RawPeer::dealer(ctx, "ipc://" + (work / "coupler.sock").string(), "fluid");
+    fluid.send(protocol::make_hello({"fluid", "plexus fuzz test", {"output", "checkpoint"}}));
+    fluid.expect(MessageType::welcome, 15s, "after HELLO");
+    const bool in_config = i % 3 == 0;
+    std::vector<protocol::Message> bases;
+    if (in_config) {
+      bases = {protocol::make_config({0, 1e-7, "played fluid"})};
+    } else {
+      fluid.send(protocol::make_config({0, 1e-7, "played fluid"}));
+      fluid.expect(MessageType::step, 15s, "after CONFIG");
+      bases = fuzz::golden_bases(0);
+      bases.push_back(protocol::make_step_done(1, 1e-7));
+      bases.push_back(protocol::make_step_done(1, 1e-7));
+    }
+    // Cases 1 and 2: the golden ABORT and ERROR as they are, whose origin key names membrane/0.
+    const bool forged = i == 1 || i == 2;
+    auto golden = [](MessageType type) {
+      for (auto& m : fuzz::golden_bases(0))
+        if (m.type() == type) return m;
+      throw std::runtime_error("no golden example of that type");
+    };
+    const protocol::Message base = forged ? golden(i == 1 ? MessageType::abort : MessageType::error)
+                                          : bases[gen.below(bases.size())];
+    const Case c = forged ? Case{Family::random_map, std::string(protocol::name(base.type())), "as it is", fuzz::frames_of(base)}
+                          : gen.mutate(base, static_cast<Family>(i % fuzz::family_count));
+    const std::string about = (forged ? "case " + std::to_string(i) + ": the golden " + c.base + " (origin membrane/0)"
+                                      : describe(i, c, seed)) +
+                              (in_config ? " (as its CONFIG)" : " (after STEP 0)");
+    fluid.send(base, [&](conform::RawFrames& f) {  // stamped as the coupler expects, then replaced by the case
+      Frames mutated = c.frames;
+      if (mutated.size() > 0 && mutated[0].size() == 56 && c.family != Family::session_sequence)
+        for (std::size_t b = 16; b < 32; ++b) mutated[0][b] = f[0][b];  // the session and sequence stamped
+      f = mutated;
+    });
+    const auto status = coupler.wait(1000ms);
+    if (!status) {
+      ++taken;  // taken (it waits for the fluid's next message); the test ends it
+      continue;
+    }
+    ++ended;
+    const auto final_status = coupler.wait(10s);
+    ASSERT_TRUE(final_status) << about;
+    EXPECT_GT(*final_status, 0) << about << ": the coupler exited 0: " << coupler.output();
+    EXPECT_LT(*final_status, 128) << about << ": the coupler died of a signal: " << coupler.output();
+    const std::string out = coupler.output();
+    EXPECT_NE(out.find("run aborted: fluid"), std::string::npos) << about << ": the coupler does not name the fluid: " << out;
+    EXPECT_EQ(out.find("internal error"), std::string::npos) << about << ": the coupler blames itself: " << out;
+    std::optional<protocol::Message> abort;
+    for (int k = 0; k < 10 && !abort; ++k)
+      if (auto in = fluid.receive(100ms); in && in->message && in->message->type() == MessageType::abort) abort = in->message;
+    if (abort) {
+      EXPECT_EQ(protocol::read_abort(*abort).origin, "fluid") << about;
+    }
+  }
+  std::cout << "coupler from its fluid (" << seed_text(seed) << "): " << cases << " cases, " << ended
+            << " ended the run naming the fluid, " << taken << " taken" << std::endl;
   if (!HasFailure()) fs::remove_all(dir);
 }

@@ -36,7 +36,7 @@ using namespace std::chrono_literals;
 
 namespace {
 
-constexpr int steps = 5000;  // 2.5 s at 2000 steps/s on an idle machine; the other user needs about 1 s
+constexpr int steps = 6000;  // 3 s at 2000 steps/s on an idle machine; the other user needs 1-2 s
 
 // What the other user found, one bit each; 0 is the expected outcome.
 enum Found : int {
