@@ -645,6 +645,7 @@ TEST(Fuzz, CouplerFromItsFluid) {
     const auto status = coupler.wait(1000ms);
     if (!status) {
       ++taken;  // taken (it waits for the fluid's next message); the test ends it
+      std::cout << "  taken: " << about << std::endl;
       continue;
     }
     ++ended;
