@@ -18,3 +18,26 @@ if(TARGET plexus-conform)
                          PROPERTIES LABELS integration TIMEOUT 60 FAIL_REGULAR_EXPRESSION "FAIL ")
   endforeach()
 endif()
+
+# The independent membrane (python/independent_membrane.py), written from the protocol documents
+# alone (docs/replace_membrane.md, "An independent participant"): every participant case of
+# plexus-conform, and its own codec against the golden files.
+if(TARGET plexus-conform)
+  foreach(c IN ITEMS handshake-ok version-major-refused version-minor-accepted streamed-steps exchange-interval
+                     wrong-session unknown-type truncated-frame oversized-frame out-of-order-sequence peer-killed
+                     peer-frozen peer-never-connects abort-propagation clean-bye curve-unknown-key-refused
+                     traversal-names bad-reference-mesh unknown-section session-zero non-finite-data
+                     short-node-array long-node-array)
+    add_test(NAME conform_independent_membrane_${c}
+             COMMAND plexus-conform participant --program ${PROJECT_SOURCE_DIR}/python/independent_membrane.py
+                     --role membrane/0 --scene ${CMAKE_CURRENT_LIST_DIR}/scenes/conform_membrane.toml --case ${c})
+    set_tests_properties(conform_independent_membrane_${c}
+                         PROPERTIES LABELS integration TIMEOUT 60 FAIL_REGULAR_EXPRESSION "FAIL ")
+  endforeach()
+endif()
+add_test(NAME independent_membrane_codec
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/protocol/test_independent_codec.py)
+set_tests_properties(independent_membrane_codec PROPERTIES LABELS unit TIMEOUT 30)
+add_test(NAME independent_membrane_run
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/protocol/test_independent_membrane_run.py)
+set_tests_properties(independent_membrane_run PROPERTIES LABELS integration TIMEOUT 60)
