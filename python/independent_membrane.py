@@ -585,6 +585,7 @@ class Participant:
         self.restart_dir = None
         self.restart_pending = False
         self.output_cells = False
+        self.membrane_only = False
 
     # --- sending ---
     def send(self, mtype, entries=(), fields=(), step=0, t=0.0, dt=0.0):
@@ -768,6 +769,9 @@ class Participant:
         if "loads" in cfg:
             raise ConfigError("[loads] (membrane-only tweezers scenes) is not supported by this membrane")
         k = 4.0 * (ks / 3.0) / math.sqrt(3.0)
+        # A membrane-only scene has neither [fluid] nor [domain] (4.1.3): STEP is answered with
+        # STEP_DONE (4.2); without [loads] the cells stay at rest.
+        self.membrane_only = "fluid" not in cfg and "domain" not in cfg
         dom = cfg.get("domain", {})
         self.dx = quantity(dom["dx"], DIM_LENGTH, "[domain] dx") if "dx" in dom else None
         self.output_cells = bool(cfg.get("output", {}).get("cells", False))
@@ -919,6 +923,9 @@ class Participant:
         if self.restart_pending:
             self.restart_pending = False
             self.resume_series(msg.t)
+        if self.membrane_only:
+            self.send("STEP_DONE", [("compute_s", self.compute)], step=msg.step + 1, t=msg.t + msg.dt)
+            return
         self.send_positions_forces(msg.step, msg.t, msg.dt)
 
     def on_velocities(self, msg):

@@ -164,6 +164,23 @@ class Run(unittest.TestCase):
             X0 = self.drive(Coupler(tmp, "m"), 1, tmp, True, mesh=mesh)
             self.assertTrue(np.array_equal(X0, Xp))
 
+    def test_membrane_only_scene_answers_step_with_step_done(self):
+        config = CONFIG.replace('[domain]\ndx = "1 um"\n', "")
+        with tempfile.TemporaryDirectory() as tmp:
+            c = Coupler(tmp, "solo")
+            c.start()
+            self.assertEqual(c.recv().type, "HELLO")
+            c.send("WELCOME", [("config", config), ("units", "SI"), ("streamed_steps", True)])
+            self.assertEqual(c.recv().type, "CONFIG")
+            for n in range(3):  # without a fluid dt is 1 and t = n (docs/protocol.md 4.1.3)
+                c.send("STEP", step=n, t=float(n), dt=1.0)
+                m = c.recv()
+                self.assertEqual((m.type, m.step, m.t), ("STEP_DONE", n + 1, n + 1.0))
+            c.send("BYE")
+            self.assertEqual(c.recv().type, "BYE")
+            code, out = c.finish(self)
+            self.assertEqual(code, 0, out)
+
 
 if __name__ == "__main__":
     unittest.main(verbosity=1)
