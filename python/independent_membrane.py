@@ -559,10 +559,17 @@ class Participant:
         self.sock.setsockopt(zmq.HEARTBEAT_TTL, 3 * hb)
         self.sock.setsockopt(zmq.LINGER, 1000)
         if args.server_key:
-            pub, sec = zmq.curve_keypair()
+            # CURVE (section 8): the coupler's public key, and our secret key (--curve-key, a key
+            # file of one Z85 line, as plexus-conform passes it); the public key follows from it.
+            if args.curve_key:
+                sec = read_key(args.curve_key)
+                pub = zmq.curve_public(sec)
+            else:
+                pub, sec = zmq.curve_keypair()
+                log("no --curve-key: using a fresh CURVE key pair")
             self.sock.setsockopt(zmq.CURVE_SERVERKEY, read_key(args.server_key))
-            self.sock.setsockopt(zmq.CURVE_PUBLICKEY, read_key(args.public_key) if args.public_key else pub)
-            self.sock.setsockopt(zmq.CURVE_SECRETKEY, read_key(args.secret_key) if args.secret_key else sec)
+            self.sock.setsockopt(zmq.CURVE_PUBLICKEY, pub)
+            self.sock.setsockopt(zmq.CURVE_SECRETKEY, sec)
         self.monitor = self.sock.get_monitor_socket(zmq.EVENT_DISCONNECTED | zmq.EVENT_HANDSHAKE_FAILED_AUTH
                                                     | zmq.EVENT_HANDSHAKE_FAILED_PROTOCOL)
         self.sock.connect(args.connect)
@@ -583,6 +590,7 @@ class Participant:
         self.t0 = None
         self.compute = 0.0
         self.restart_dir = None
+        self.run_directory = None
         self.restart_pending = False
         self.output_cells = False
         self.membrane_only = False
@@ -740,6 +748,7 @@ class Participant:
         self.streamed = msg.get("streamed_steps") is True
         if msg.get("restart") is not None:
             self.restart_dir = msg.get("restart")
+        self.run_directory = msg.get("run_directory") if msg.tag("run_directory") == TAG_TEXT else None
         try:
             self.configure(cfg, meshes)
         except ConfigError as e:
@@ -1052,7 +1061,8 @@ class Participant:
 
     def resume_series(self, t_s):
         """After a restart at step S: CSV series keep their rows with time <= t_S (4.4)."""
-        run = os.path.dirname(os.path.dirname(os.path.abspath(self.restart_dir)))
+        # the run directory: WELCOME run_directory, else <run> of <run>/checkpoints/step_<S>
+        run = self.run_directory or os.path.dirname(os.path.dirname(os.path.abspath(self.restart_dir)))
         for c in self.cells:
             path = os.path.join(run, f"cell_{c.id}.csv")
             if not os.path.exists(path):
@@ -1098,8 +1108,7 @@ def main(argv=None):
     ap.add_argument("--step-timeout", type=float, default=120.0, help="seconds to wait for any message")
     ap.add_argument("--role", default="membrane/0")
     ap.add_argument("--server-key", help="the coupler's CURVE public key (Z85 or key file)")
-    ap.add_argument("--public-key")
-    ap.add_argument("--secret-key")
+    ap.add_argument("--curve-key", help="this participant's CURVE secret key (Z85 or key file)")
     args, unknown = ap.parse_known_args(argv)
     if unknown:
         log(f"ignoring unknown arguments {unknown}")
