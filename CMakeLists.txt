@@ -23,6 +23,13 @@ find_package(PNG REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(cppzmq REQUIRED)
+# The fluid on several ranks (docs/fluid.md): OpenMPI from Debian (openmpi-bin, libopenmpi-dev).
+find_package(MPI COMPONENTS CXX QUIET)
+option(PLEXUS_MPI "Build plexus-fluid as an MPI program (needs MPI)" ${MPI_CXX_FOUND})
+if(PLEXUS_MPI AND NOT MPI_CXX_FOUND)
+  message(FATAL_ERROR "PLEXUS_MPI is ON but no MPI was found: install openmpi-bin and libopenmpi-dev, "
+                      "or configure with -DPLEXUS_MPI=OFF")
+endif()
 if(PLEXUS_BUILD_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)

@@ -16,7 +16,7 @@ JOBS=${PLEXUS_JOBS:-$(nproc)}
 
 packages=(build-essential cmake pkg-config libeigen3-dev libzmq3-dev cppzmq-dev libsodium-dev libhdf5-dev
           libgtest-dev libgmock-dev libtomlplusplus-dev libcli11-dev libpng-dev
-          python3 python3-zmq python3-numpy python3-h5py python3-matplotlib iproute2)
+          python3 python3-zmq python3-numpy python3-h5py python3-matplotlib iproute2 openmpi-bin libopenmpi-dev)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -198,6 +198,77 @@ class LbmSolver final : public FluidSolver {
     ++steps_;
   }
 
+  // ---- several ranks (solver.hpp, HaloPlan)
+  std::vector<BrickWeight> fluid_bricks() const override {
+    std::vector<BrickWeight> out(rows_.size());
+    for (std::size_t b = 0; b < rows_.size(); ++b) {
+      out[b].first_cell = coordinates(static_cast<std::int32_t>(rows_[b].row[kernels::row_of(0, 0)]));
+      out[b].fluid_cells = std::popcount(fluid_lanes_[b]);
+    }
+    return out;
+  }
+
+  std::size_t brick_of(std::int32_t cell) const override {
+    return static_cast<std::size_t>(fluid_brick_[cell / kernels::lanes]);
+  }
+
+  void state_slots(std::int32_t cell, std::vector<std::uint32_t>& out) const override {
+    out.resize(L::q);
+    for (int i = 0; i < L::q; ++i) out[i] = static_cast<std::uint32_t>(read_index(cell, i));
+  }
+  std::span<double> mutable_populations() override { return f_; }
+  std::span<const std::int32_t> fluid_slots() const override { return fluid_slots_; }
+
+  // Who reads and writes which population in each phase, simulated over the two-step cycle twice:
+  // a population `to` reads in phase q was last written (cyclically) by `from` in phase p; if
+  // from != to, `from` sends it after p. Populations no phase writes hold the same value on every
+  // rank (the initial one, or what restore() and set_equilibrium() put there on all ranks).
+  HaloPlan halo_plan(std::span<const int> owner, int ranks) const override {
+    check_owner(owner, ranks);
+    HaloPlan plan;
+    plan.ranks = ranks;
+    for (auto& s : plan.sends) s.assign(static_cast<std::size_t>(ranks) * ranks, {});
+    constexpr std::int32_t unwritten = -1;
+    std::vector<std::int32_t> last(f_.size(), unwritten);  // rank * phases + phase of the last write
+    for (int pass = 0; pass < 2; ++pass)
+      for (int phase = 0; phase < HaloPlan::phases; ++phase) {
+        for_each_access(phase, owner, [&](int rank, std::uint32_t index, bool write) {
+          if (write) return;
+          const std::int32_t w = last[index];
+          if (pass == 0 || w == unwritten || w / HaloPlan::phases == rank) return;
+          plan.sends[w % HaloPlan::phases][static_cast<std::size_t>(w / HaloPlan::phases) * ranks + rank].push_back(index);
+        });
+        for_each_access(phase, owner, [&](int rank, std::uint32_t index, bool write) {
+          if (write) last[index] = rank * HaloPlan::phases + phase;
+        });
+      }
+    for (auto& s : plan.sends)
+      for (auto& list : s) {
+        std::sort(list.begin(), list.end());
+        list.erase(std::unique(list.begin(), list.end()), list.end());
+      }
+    return plan;
+  }
+
+  void distribute(std::span<const int> owner, int rank, HaloExchange* exchange) override {
+    check_owner(owner, std::numeric_limits<int>::max());
+    owned_bricks_.clear();
+    owned_cells_ = 0;
+    for (std::size_t b = 0; b < rows_.size(); ++b)
+      if (owner[b] == rank) {
+        owned_bricks_.push_back(static_cast<std::uint32_t>(b));
+        owned_cells_ += static_cast<std::size_t>(std::popcount(fluid_lanes_[b]));
+      }
+    owned_links_.clear();
+    for (std::size_t k = 0; k < links_.size(); ++k)
+      if (owner[link_brick_[k]] == rank) owned_links_.push_back(links_[k]);
+    owned_outlets_.clear();
+    for (const OutletCell& o : outlet_cells_)
+      if (owner[brick_of(o.cell)] == rank) owned_outlets_.push_back(o);
+    exchange_ = exchange;
+    distributed_ = true;
+  }
+
   std::int64_t steps_done() const override { return steps_; }
   const Geometry& geometry() const override { return geo_; }
   const FluidParams& params() const override { return params_; }
@@ -352,6 +423,63 @@ class LbmSolver final : public FluidSolver {
   }
 
  private:
+  void check_owner(std::span<const int> owner, int ranks) const {
+    if (owner.size() != rows_.size())
+      throw Error("fluid decomposition: " + std::to_string(owner.size()) + " owners for " +
+                      std::to_string(rows_.size()) + " fluid bricks",
+                  "decompose the solver's own fluid_bricks()");
+    for (int r : owner)
+      if (r < 0 || r >= ranks)
+        throw Error("fluid decomposition: owner rank " + std::to_string(r) + " outside 0 .. " + std::to_string(ranks - 1),
+                    "decompose for the number of ranks the fluid runs on");
+  }
+
+  // visit(rank, population index, write) for every population a phase (HaloPlan) reads and
+  // writes, with the rank that does it: the owner of the brick, of the link's cell, of the outlet
+  // cell. The sweep reads and writes exactly what collide_stream_brick does for the fluid lanes
+  // (lbm_sweep.hpp; the other lanes are loaded but never stored). The links with a delta read what
+  // their own brick wrote in the same phase: only their writes are listed.
+  template <class Visit>
+  void for_each_access(int phase, std::span<const int> owner, Visit&& visit) const {
+    const bool even = phase < 3;
+    const auto index = [](std::size_t v) { return static_cast<std::uint32_t>(v); };
+    if (phase % 3 == 0) {
+      for (std::size_t b = 0; b < rows_.size(); ++b) {
+        const int r = owner[b];
+        const kernels::BrickRows& rows = rows_[b];
+        const std::size_t own = rows.row[kernels::row_of(0, 0)];
+        const std::uint8_t* walls = bounce_of_[b] == no_walls ? nullptr : &bounce_[bounce_of_[b]];
+        for (int l = 0; l < kernels::lanes; ++l) {
+          if (!(fluid_lanes_[b] >> l & 1)) continue;
+          const auto cell = static_cast<std::int32_t>(own + l);
+          for (int i = 0; i < L::q; ++i) {
+            visit(r, index(read_index(cell, i, even)), false);
+            const int ca = L::c[i][axis_], cb = L::c[i][(axis_ + 1) % 3], cc = L::c[i][(axis_ + 2) % 3];
+            if (even || (walls && (walls[i] >> l & 1)))
+              visit(r, index(L::opposite[i] * stride_ + own + l), true);
+            else
+              visit(r, index(i * stride_ + rows.row[kernels::row_of(cb, cc)] + l + ca), true);
+          }
+        }
+        for (std::uint32_t k = moving_links_begin_[b]; k < moving_links_begin_[b + 1]; ++k)
+          visit(r, even ? moving_links_[k].ghost : moving_links_[k].partner, true);
+      }
+    } else if (phase % 3 == 1) {
+      for (std::size_t k = 0; k < links_.size(); ++k) {
+        const int r = owner[link_brick_[k]];
+        visit(r, even ? links_[k].partner : links_[k].ghost, false);
+        visit(r, even ? links_[k].ghost : links_[k].partner, true);
+      }
+    } else {
+      for (const OutletCell& o : outlet_cells_) {
+        const int r = owner[brick_of(o.cell)];
+        for (int i = 0; i < L::q; ++i) visit(r, index(read_index(o.donor, i, !even)), false);
+        for (int i = 0; i < L::q; ++i)
+          if (L::c[i][0] < 0) visit(r, index(read_index(o.cell, i, !even)), true);
+      }
+    }
+  }
+
   template <class W>
   static W worse(const W& a, const W& b) {
     if (a.not_finite != b.not_finite) return a.not_finite ? a : b;
@@ -461,59 +589,81 @@ class LbmSolver final : public FluidSolver {
       sweep<Even, C, 2>();
   }
 
+  // What every brick of a sweep shares.
+  struct SweepContext {
+    kernels::Sweep s;
+    const std::uint8_t* touched;
+    kernels::BlockForce force;
+    kernels::Forcing untouched;
+    double* f;
+    const std::uint8_t* bounce;
+  };
+  SweepContext sweep_context() {
+    return {{f_.data(), stride_},
+            force_.is_touched.data(),
+            {force_.g.data(), {params_.body_force[0], params_.body_force[1], params_.body_force[2]}},
+            has_body_force_ ? kernels::Forcing::Uniform : kernels::Forcing::None,
+            f_.data(),
+            bounce_.data()};
+  }
+
+  // One fluid brick, with its bounce-back links.
+  template <bool Even, Collision C, int A>
+  [[gnu::always_inline]] inline void sweep_brick(const SweepContext& x, std::size_t b) {
+    using kernels::Forcing;
+    const kernels::BrickRows& rows = rows_[b];
+    std::uint64_t any_touched;  // the lanes flags of the brick at once
+    static_assert(kernels::lanes == sizeof any_touched);
+    std::memcpy(&any_touched, x.touched + rows.row[kernels::row_of(0, 0)], sizeof any_touched);
+    const std::uint8_t* const walls = Even || bounce_of_[b] == no_walls ? nullptr : x.bounce + bounce_of_[b];
+    switch (any_touched != 0 ? Forcing::Field : x.untouched) {
+      case Forcing::None:
+        kernels::collide_stream_brick<L, C, Forcing::None, Even, A>(x.s, rows, fluid_lanes_[b], relax_, x.force, walls);
+        break;
+      case Forcing::Uniform:
+        kernels::collide_stream_brick<L, C, Forcing::Uniform, Even, A>(x.s, rows, fluid_lanes_[b], relax_, x.force,
+                                                                       walls);
+        break;
+      case Forcing::Field:
+        kernels::collide_stream_brick<L, C, Forcing::Field, Even, A>(x.s, rows, fluid_lanes_[b], relax_, x.force, walls);
+        break;
+    }
+    double* const f = x.f;
+    for (std::uint32_t k = moving_links_begin_[b]; k < moving_links_begin_[b + 1]; ++k) {
+      const MovingLink& l = moving_links_[k];
+      if constexpr (Even)
+        f[l.ghost] = f[l.partner] + l.delta;
+      else
+        f[l.partner] = f[l.ghost] + l.delta;
+    }
+  }
+
+  template <bool Even>
+  static void copy_link(double* f, const Link& l) {
+    if constexpr (Even)
+      f[l.ghost] = f[l.partner];
+    else
+      f[l.partner] = f[l.ghost];
+  }
+
   template <bool Even, Collision C, int A>
   void sweep() {
-    using kernels::Forcing;
-    const kernels::Sweep s{f_.data(), stride_};
-    const std::uint8_t* const touched = force_.is_touched.data();
-    const kernels::BlockForce force{force_.g.data(), {params_.body_force[0], params_.body_force[1], params_.body_force[2]}};
-    const Forcing untouched = has_body_force_ ? Forcing::Uniform : Forcing::None;
+    if (distributed_) return sweep_distributed<Even, C, A>();
+    const SweepContext x = sweep_context();
     const std::size_t bricks = rows_.size();
     double* const f = f_.data();
-    const std::uint8_t* const bounce = bounce_.data();
     const std::size_t periodic = links_.size(), outlets = outlet_cells_.size();
     // One parallel region per step: the bricks, each with its bounce-back links; then, after a
     // barrier, the periodic links and the outlet, which read slots of other bricks.
 #pragma omp parallel if (fluid_cells() >= parallel_threshold)
     {
 #pragma omp for schedule(static) nowait
-      for (std::size_t b = 0; b < bricks; ++b) {
-        const kernels::BrickRows& rows = rows_[b];
-        std::uint64_t any_touched;  // the lanes flags of the brick at once
-        static_assert(kernels::lanes == sizeof any_touched);
-        std::memcpy(&any_touched, touched + rows.row[kernels::row_of(0, 0)], sizeof any_touched);
-        const std::uint8_t* const walls = Even || bounce_of_[b] == no_walls ? nullptr : bounce + bounce_of_[b];
-        switch (any_touched != 0 ? Forcing::Field : untouched) {
-          case Forcing::None:
-            kernels::collide_stream_brick<L, C, Forcing::None, Even, A>(s, rows, fluid_lanes_[b], relax_, force, walls);
-            break;
-          case Forcing::Uniform:
-            kernels::collide_stream_brick<L, C, Forcing::Uniform, Even, A>(s, rows, fluid_lanes_[b], relax_, force,
-                                                                           walls);
-            break;
-          case Forcing::Field:
-            kernels::collide_stream_brick<L, C, Forcing::Field, Even, A>(s, rows, fluid_lanes_[b], relax_, force, walls);
-            break;
-        }
-        for (std::uint32_t k = moving_links_begin_[b]; k < moving_links_begin_[b + 1]; ++k) {
-          const MovingLink& l = moving_links_[k];
-          if constexpr (Even)
-            f[l.ghost] = f[l.partner] + l.delta;
-          else
-            f[l.partner] = f[l.ghost] + l.delta;
-        }
-      }
+      for (std::size_t b = 0; b < bricks; ++b) sweep_brick<Even, C, A>(x, b);
       if (periodic + outlets > 0) {
 #pragma omp barrier
         if (periodic > 0) {
 #pragma omp for schedule(static)
-          for (std::size_t k = 0; k < periodic; ++k) {
-            const Link l = links_[k];
-            if constexpr (Even)
-              f[l.ghost] = f[l.partner];
-            else
-              f[l.partner] = f[l.ghost];
-          }
+          for (std::size_t k = 0; k < periodic; ++k) copy_link<Even>(f, links_[k]);
         }
         // After the copies (it overwrites what links through the box's XMax edges left), with
         // the populations the next step reads: those of the other parity.
@@ -521,6 +671,25 @@ class LbmSolver final : public FluidSolver {
         for (std::size_t k = 0; k < outlets; ++k) apply_outlet<!Even>(outlet_cells_[k]);
       }
     }
+  }
+
+  // The same on several ranks: this rank's bricks, links and outlet cells, the halo exchange
+  // after each phase (HaloPlan; phase 3 * parity + 0, 1, 2).
+  template <bool Even, Collision C, int A>
+  void sweep_distributed() {
+    const SweepContext x = sweep_context();
+    const std::size_t bricks = owned_bricks_.size();
+    const bool parallel = owned_cells_ >= parallel_threshold;
+    const int phase = Even ? 0 : 3;
+#pragma omp parallel for schedule(static) if (parallel)
+    for (std::size_t k = 0; k < bricks; ++k) sweep_brick<Even, C, A>(x, owned_bricks_[k]);
+    if (exchange_) exchange_->exchange(phase, f_.data());
+#pragma omp parallel for schedule(static) if (parallel)
+    for (std::size_t k = 0; k < owned_links_.size(); ++k) copy_link<Even>(x.f, owned_links_[k]);
+    if (exchange_) exchange_->exchange(phase + 1, f_.data());
+#pragma omp parallel for schedule(static) if (parallel)
+    for (std::size_t k = 0; k < owned_outlets_.size(); ++k) apply_outlet<!Even>(owned_outlets_[k]);
+    if (exchange_) exchange_->exchange(phase + 2, f_.data());
   }
 
   // Fluid bricks and stored bricks for bricks along axis `axis`: lanes_of[key] has bit l set for
@@ -689,6 +858,7 @@ class LbmSolver final : public FluidSolver {
           const LinkPlan link = plan_link(own + l, coordinates(own + l), i);
           if (link.kind == LinkPlan::periodic) {
             links_.push_back({link.ghost, link.partner});
+            link_brick_.push_back(static_cast<std::uint32_t>(b));
           } else if (link.kind == LinkPlan::wall && link.delta != 0) {
             moving_links_.push_back({link.ghost, link.partner, link.delta});
             ++moving_links_begin_[b + 1];
@@ -703,7 +873,19 @@ class LbmSolver final : public FluidSolver {
     }
     for (std::size_t b = 0; b < rows_.size(); ++b) moving_links_begin_[b + 1] += moving_links_begin_[b];
     // In the order of the ghost slots: each direction's array is walked forward.
-    std::sort(links_.begin(), links_.end(), [](const Link& a, const Link& b) { return a.ghost < b.ghost; });
+    {
+      std::vector<std::size_t> order(links_.size());
+      for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+      std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return links_[a].ghost < links_[b].ghost; });
+      std::vector<Link> links(links_.size());
+      std::vector<std::uint32_t> bricks(links_.size());
+      for (std::size_t k = 0; k < order.size(); ++k) {
+        links[k] = links_[order[k]];
+        bricks[k] = link_brick_[order[k]];
+      }
+      links_ = std::move(links);
+      link_brick_ = std::move(bricks);
+    }
     if (geo_.face(Face::XMax).kind != BoundaryKind::Outlet) return;
     for (int z = 0; z < geo_.nz; ++z)
       for (int y = 0; y < geo_.ny; ++y) {
@@ -749,6 +931,7 @@ class LbmSolver final : public FluidSolver {
   std::size_t stride_ = 0;                     // distance between the arrays of two directions
   std::vector<double, HugePageAllocator<double>> f_;
   std::vector<Link> links_;                    // periodic, closed after the sweep
+  std::vector<std::uint32_t> link_brick_;      // the fluid brick of each periodic link's cell
   static constexpr std::uint32_t no_walls = std::numeric_limits<std::uint32_t>::max();
   std::vector<std::uint8_t> bounce_;           // bounce-back masks, Q per fluid brick with walls (lbm_sweep.hpp)
   std::vector<std::uint32_t> bounce_of_;       // fluid brick -> its masks in bounce_, or no_walls
@@ -757,9 +940,36 @@ class LbmSolver final : public FluidSolver {
   std::vector<OutletCell> outlet_cells_;
   ForceField force_;
   std::int64_t steps_ = 0;
+  // Several ranks (distribute()): this rank's share of the sweep and of the copies after it.
+  bool distributed_ = false;
+  std::vector<std::uint32_t> owned_bricks_;
+  std::size_t owned_cells_ = 0;
+  std::vector<Link> owned_links_;
+  std::vector<OutletCell> owned_outlets_;
+  HaloExchange* exchange_ = nullptr;
 };
 
 }  // namespace
+
+namespace {
+[[noreturn]] void not_distributable() {
+  throw Error("fluid: this solver cannot run on several ranks", "use the lattice Boltzmann solver of make_solver()");
+}
+}  // namespace
+std::vector<BrickWeight> FluidSolver::fluid_bricks() const { not_distributable(); }
+HaloPlan FluidSolver::halo_plan(std::span<const int>, int) const { not_distributable(); }
+void FluidSolver::distribute(std::span<const int>, int, HaloExchange*) { not_distributable(); }
+std::size_t FluidSolver::brick_of(std::int32_t) const { not_distributable(); }
+void FluidSolver::state_slots(std::int32_t, std::vector<std::uint32_t>&) const { not_distributable(); }
+std::span<double> FluidSolver::mutable_populations() { not_distributable(); }
+std::span<const std::int32_t> FluidSolver::fluid_slots() const { not_distributable(); }
+
+std::size_t HaloPlan::populations_per_step() const {
+  std::size_t n = 0;
+  for (const auto& phase : sends)
+    for (const auto& list : phase) n += list.size();
+  return n / 2;
+}
 
 std::unique_ptr<FluidSolver> make_solver(const Geometry& geometry, const FluidParams& params) {
   validate(geometry, params);

@@ -11,6 +11,7 @@
 
 #include "plexus/fluid/force_field.hpp"
 #include "plexus/fluid/geometry.hpp"
+#include "plexus/fluid/partition.hpp"
 
 namespace plexus::fluid {
 
@@ -47,6 +48,31 @@ struct StorageReport {
   std::size_t scalar_links = 0, moving_links = 0;  // copied after the sweep: periodic; with a delta
   std::size_t bounce_links = 0, wall_bricks = 0;   // bounce-back closed in the kernel, in so many bricks
   std::size_t outlet_cells = 0;
+};
+
+// Distributed memory (docs/fluid.md, "Running the fluid on several ranks"). Every rank holds the
+// whole brick storage (the same slots as one process) and sweeps the fluid bricks it owns; a step
+// is three phases (the sweep with the bounce-back links, the periodic links, the outlet), and
+// between two phases some populations one rank wrote are read by another. The plan lists them.
+// Phase p of a two-step cycle: 3 * (steps_done() % 2) + {0 sweep, 1 periodic links, 2 outlet}.
+struct HaloPlan {
+  static constexpr int phases = 6;
+  int ranks = 1;
+  // sends[phase][from * ranks + to]: the population indices `from` writes in that phase and `to`
+  // reads before anyone writes them again, ascending. Empty for from == to.
+  std::vector<std::vector<std::uint32_t>> sends[phases];
+  const std::vector<std::uint32_t>& between(int phase, int from, int to) const {
+    return sends[phase][static_cast<std::size_t>(from) * ranks + to];
+  }
+  std::size_t populations_per_step() const;  // all ranks, both steps of the cycle, halved
+};
+
+// Called by step() after each phase when the solver is distributed; moves the plan's
+// populations of that phase between the ranks (an MPI implementation: fluid/mpi).
+class HaloExchange {
+ public:
+  virtual ~HaloExchange() = default;
+  virtual void exchange(int phase, double* populations) = 0;
 };
 
 class FluidSolver {
@@ -98,6 +124,24 @@ class FluidSolver {
   virtual std::span<const double> populations() const = 0;
   virtual StorageReport storage() const { return {}; }
   virtual void restore(std::span<const double> populations, std::int64_t steps_done) = 0;
+
+  // Several ranks (see HaloPlan; a solver that cannot be distributed throws plexus::Error from
+  // each of these). The fluid bricks, in storage order, with their fluid cells.
+  virtual std::vector<BrickWeight> fluid_bricks() const;
+  // The plan for `owner` (one rank per fluid brick, from decompose_bricks).
+  virtual HaloPlan halo_plan(std::span<const int> owner, int ranks) const;
+  // From now on step() sweeps only the bricks with owner == rank (and their links and outlet
+  // cells) and calls exchange->exchange() after each phase. The populations a rank does not own
+  // are then stale outside the plan: the moments of a cell are right on its owner only, until
+  // the owners send state_slots() to whoever reads them (gather for output, interpolation).
+  virtual void distribute(std::span<const int> owner, int rank, HaloExchange* exchange);
+  // The fluid brick (index into fluid_bricks()) holding a fluid cell.
+  virtual std::size_t brick_of(std::int32_t cell) const;
+  // The L::q population indices the next step reads for the fluid cell: its state.
+  virtual void state_slots(std::int32_t cell, std::vector<std::uint32_t>& out) const;
+  virtual std::span<double> mutable_populations();
+  // The fluid cells' slots in storage order (as fluid_index() holds them).
+  virtual std::span<const std::int32_t> fluid_slots() const;
 };
 
 // Builds the solver for a geometry, refusing (plexus::Error, with the fix) tau <= 1/2,

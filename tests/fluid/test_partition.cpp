@@ -1,0 +1,107 @@
+// Decomposition of the fluid bricks over ranks (fluid/partition.hpp) and the halo plan of the
+// solver (solver.hpp), without MPI.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <numeric>
+#include <set>
+
+#include "plexus/common/error.hpp"
+#include "plexus/fluid/partition.hpp"
+#include "plexus/fluid/shapes.hpp"
+#include "plexus/fluid/solver.hpp"
+
+using namespace plexus::fluid;
+
+namespace {
+
+// Bricks of 8 cells along x over an nx x ny x nz box, with `cells` fluid cells each (1 .. 8).
+std::vector<BrickWeight> box_bricks(int nbx, int ny, int nz, int (*cells)(int, int, int)) {
+  std::vector<BrickWeight> b;
+  for (int z = 0; z < nz; ++z)
+    for (int y = 0; y < ny; ++y)
+      for (int x = 0; x < nbx; ++x) b.push_back({{8 * x, y, z}, cells(x, y, z)});
+  return b;
+}
+
+int full(int, int, int) { return 8; }
+int uneven(int x, int y, int z) { return 1 + (x * 7 + y * 3 + z * 5) % 8; }
+
+}  // namespace
+
+// Mutation: cut by bricks instead of cells (r = k * ranks / bricks) -> the uneven case's imbalance
+// exceeds the bound.
+TEST(Partition, EveryBrickOwnedOnceAndBalancedByFluidCells) {
+  for (auto weights : {full, uneven})
+    for (int ranks : {1, 2, 3, 4, 7, 16}) {
+      const auto bricks = box_bricks(6, 20, 14, weights);
+      const Decomposition d = decompose_bricks(bricks, ranks);
+      ASSERT_EQ(d.owner.size(), bricks.size());
+      std::size_t total = 0, sum = 0;
+      for (const auto& b : bricks) total += static_cast<std::size_t>(b.fluid_cells);
+      for (std::size_t c : d.cells_per_rank) {
+        EXPECT_GT(c, 0u);
+        sum += c;
+      }
+      EXPECT_EQ(sum, total);
+      for (int r : d.owner) EXPECT_TRUE(r >= 0 && r < ranks);
+      // Each cut falls within half a brick of its ideal place: at most one brick (8 cells) more.
+      const double mean = double(total) / ranks;
+      EXPECT_LE(d.imbalance(), 8.0 / mean + 1e-12) << ranks << " ranks";
+      EXPECT_LT(d.imbalance(), 0.01) << ranks << " ranks";
+    }
+}
+
+// The pieces are consecutive along the Morton curve: every rank's codes form one interval.
+TEST(Partition, PiecesAreConsecutiveAlongTheCurve) {
+  const auto bricks = box_bricks(5, 17, 9, uneven);
+  const Decomposition d = decompose_bricks(bricks, 5);
+  std::vector<std::size_t> order(bricks.size());
+  std::iota(order.begin(), order.end(), std::size_t(0));
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return morton_code(bricks[a].first_cell) < morton_code(bricks[b].first_cell);
+  });
+  for (std::size_t k = 1; k < order.size(); ++k) EXPECT_LE(d.owner[order[k - 1]], d.owner[order[k]]);
+}
+
+TEST(Partition, NoRankEmptyWithFewUnevenBricks) {
+  std::vector<BrickWeight> bricks{{{0, 0, 0}, 8}, {{8, 0, 0}, 1}, {{0, 1, 0}, 1}, {{8, 1, 0}, 8}};
+  const Decomposition d = decompose_bricks(bricks, 4);
+  for (std::size_t c : d.cells_per_rank) EXPECT_GT(c, 0u);
+  EXPECT_THROW(decompose_bricks(bricks, 0), plexus::Error);
+}
+
+TEST(Partition, MortonCodeInterleavesXLowest) {
+  EXPECT_EQ(morton_code({1, 0, 0}), 1u);
+  EXPECT_EQ(morton_code({0, 1, 0}), 2u);
+  EXPECT_EQ(morton_code({0, 0, 1}), 4u);
+  EXPECT_EQ(morton_code({3, 0, 0}), 9u);
+}
+
+// The halo plan of a pillar channel on 3 ranks: nothing sent to oneself, every list sorted and
+// without repeats, and a population is sent only from the rank that writes it. The bit-for-bit
+// runs on 1 to 4 ranks are in tests/fluid/mpi.cmake.
+TEST(HaloPlan, ListsAreSortedUniqueAndBetweenDifferentRanks) {
+  const std::vector<Pillar> pillars{{20, 12, 5}};
+  Geometry geo = pillar_channel({48, 24, 6}, pillars, true, periodic_ends());
+  FluidParams p;
+  p.tau = 0.8;
+  auto solver = make_solver(geo, p);
+  const Decomposition d = decompose_bricks(solver->fluid_bricks(), 3);
+  const HaloPlan plan = solver->halo_plan(d.owner, 3);
+  std::size_t total = 0;
+  for (int phase = 0; phase < HaloPlan::phases; ++phase)
+    for (int from = 0; from < 3; ++from)
+      for (int to = 0; to < 3; ++to) {
+        const auto& list = plan.between(phase, from, to);
+        if (from == to) EXPECT_TRUE(list.empty());
+        EXPECT_TRUE(std::is_sorted(list.begin(), list.end()));
+        EXPECT_EQ(std::set<std::uint32_t>(list.begin(), list.end()).size(), list.size());
+        total += list.size();
+      }
+  EXPECT_GT(total, 0u);
+  EXPECT_EQ(plan.populations_per_step(), total / 2);
+  // One rank: no halo at all.
+  const Decomposition one = decompose_bricks(solver->fluid_bricks(), 1);
+  EXPECT_EQ(solver->halo_plan(one.owner, 1).populations_per_step(), 0u);
+}
