@@ -7,3 +7,11 @@ target_link_libraries(plexus_fluid PUBLIC plexus::common OpenMP::OpenMP_CXX PRIV
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/app/CMakeLists.txt)
   add_subdirectory(app)
 endif()
+# The fluid on several MPI ranks (fluid/mpi; docs/fluid.md): only with PLEXUS_MPI.
+if(PLEXUS_MPI)
+  add_library(plexus_fluid_mpi mpi/src/ranks.cpp)
+  add_library(plexus::fluid_mpi ALIAS plexus_fluid_mpi)
+  target_include_directories(plexus_fluid_mpi PUBLIC mpi/include)
+  target_link_libraries(plexus_fluid_mpi PUBLIC plexus::fluid MPI::MPI_CXX PRIVATE plexus::options)
+  target_compile_definitions(plexus_fluid_mpi PUBLIC PLEXUS_HAVE_MPI=1)
+endif()

@@ -1,0 +1,34 @@
+# The fluid on several MPI ranks (fluid/mpi, docs/fluid.md): 1 to 4 ranks against one process,
+# bit for bit. Only with PLEXUS_MPI; oversubscribed (this machine has 2 cores), one thread a rank.
+if(PLEXUS_MPI)
+  add_executable(fluid-ranks-check ${CMAKE_CURRENT_LIST_DIR}/ranks/fluid_ranks_check.cpp)
+  target_link_libraries(fluid-ranks-check PRIVATE plexus::fluid_mpi plexus::common CLI11::CLI11 plexus::options)
+  # name | geometry | steps | extra arguments (comma separated)
+  set(PLEXUS_RANKS_CASES
+      "dense|dense|21|"
+      "dense19|dense19|21|"
+      "channel|${PROJECT_SOURCE_DIR}/configs/channel_poiseuille.toml|21|"
+      "pillars|${PROJECT_SOURCE_DIR}/configs/pillars_channel.toml|15|--dx=2 um"
+      "channel_dealt|${PROJECT_SOURCE_DIR}/configs/channel_poiseuille.toml|21|--round-robin"
+      "pillars_dealt|${PROJECT_SOURCE_DIR}/configs/pillars_channel.toml|15|--dx=2 um,--round-robin"
+      "capsule|dense|20|--capsule"
+      "capsule_channel|${PROJECT_SOURCE_DIR}/configs/channel_poiseuille.toml|20|--capsule")
+  foreach(entry IN LISTS PLEXUS_RANKS_CASES)
+    string(REPLACE "|" ";" parts "${entry}")
+    list(GET parts 0 name)
+    list(GET parts 1 geometry)
+    list(GET parts 2 steps)
+    list(LENGTH parts n)
+    set(extra "")
+    if(n GREATER 3)
+      list(GET parts 3 extra)
+    endif()
+    add_test(NAME fluid_ranks_${name}
+             COMMAND ${CMAKE_COMMAND} -DCHECK=$<TARGET_FILE:fluid-ranks-check> -DMPIEXEC=${MPIEXEC_EXECUTABLE}
+                     -DGEOMETRY=${geometry} -DSTEPS=${steps} "-DEXTRA=${extra}" -DRANKS=1\;2\;3\;4
+                     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/fluid_ranks_${name}
+                     -P ${CMAKE_CURRENT_LIST_DIR}/ranks/compare.cmake)
+    set_tests_properties(fluid_ranks_${name} PROPERTIES LABELS integration TIMEOUT 300
+                         ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1;OMP_WAIT_POLICY=PASSIVE")
+  endforeach()
+endif()
