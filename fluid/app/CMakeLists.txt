@@ -1,3 +1,6 @@
-add_executable(plexus-fluid main.cpp)
+add_executable(plexus-fluid main.cpp team.cpp)
 target_link_libraries(plexus-fluid PRIVATE plexus::fluid plexus::participant plexus::io CLI11::CLI11 plexus::options)
+if(PLEXUS_MPI)
+  target_link_libraries(plexus-fluid PRIVATE plexus::fluid_mpi)  # several ranks under mpirun (team.hpp)
+endif()
 set_target_properties(plexus-fluid PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

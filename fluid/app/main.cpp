@@ -24,6 +24,7 @@
 #include "plexus/io/fluid_output.hpp"
 #include "plexus/participant/command_line.hpp"
 #include "plexus/participant/participant.hpp"
+#include "team.hpp"
 
 namespace fs = std::filesystem;
 using namespace plexus;
@@ -46,7 +47,7 @@ struct Points {
 
 class FluidParticipant {
  public:
-  FluidParticipant(participant::Participant& link) : link_(link) {
+  FluidParticipant(participant::Participant& link, fluid::FluidTeam& team) : link_(link), team_(team) {
     const ConfigDocument doc = load_config_string(link.config(), "WELCOME config");
     ConfigNode root(doc.root, "");
     scene_ = fluid::read_fluid_scene(root, link.scene_dir());
@@ -66,6 +67,9 @@ class FluidParticipant {
       restore(*link.restart_directory());
     else
       start_from_spin_up(fs::path(link.run_directory()) / "spin_up.h5");
+    // Several ranks: the others build the same solver and start from these populations.
+    team_.start(geometry_, scene_.params, scene_.kernel, *solver_, stability_interval);
+    if (team_.several()) std::cout << team_.summary();
     const auto r = fluid::report(scene_, &geometry_);
     std::cout << fluid::format_report(r) << std::flush;
     link.accept({0, scene_.units.dt(), "fluid ready: " + std::to_string(r.fluid_cells) + " fluid cells, tau " +
@@ -82,6 +86,7 @@ class FluidParticipant {
         case MessageType::output: output(msg); break;
         case MessageType::checkpoint: checkpoint(msg); break;
         case MessageType::bye:
+          team_.finish();
           report_nodes_in_solid();
           link_.finish();
           return;
@@ -115,7 +120,7 @@ class FluidParticipant {
     }
     fluid::add_wall_forces(wall_distance_, scene_.wall_repulsion, p.positions, forces);
     track_nodes_in_solid(nodes.origin, p.positions, msg.header.step);
-    if (fluid::spread_forces(scene_.kernel, p.positions, forces, *solver_) > 0)
+    if (team_.spread(scene_.kernel, p.positions, forces, *solver_) > 0)
       fail("a membrane node of " + nodes.origin + " left the fluid (its whole IBM stencil is solid or outside)",
            "place the cells further from walls and pillars, or refine domain.dx");
     if (nodes.then_step) step(msg);  // streamed steps: the last POSITIONS_FORCES of step n stands in for STEP
@@ -166,7 +171,7 @@ class FluidParticipant {
       write_walls_row(pending_walls_->dir, pending_walls_->time, false);
       pending_walls_.reset();
     }
-    solver_->step();
+    team_.step(*solver_);  // on several ranks: then the cells read below are here
     // Checked before the velocities go out, so that a blow-up stops the step it happened in.
     if (solver_->steps_done() % stability_interval == 0)
       if (auto bad = solver_->check_stability()) {
@@ -225,6 +230,7 @@ class FluidParticipant {
 
   void output(const protocol::Message& msg) {
     const fs::path dir = protocol::read_directory(msg);
+    team_.gather_all();
     auto files = write_fields(series(dir, true), msg.header.step, msg.header.time);
     // walls.csv needs X_n. After a step the fluid holds X_{n-1} and u(X_{n-1}), and X_n =
     // X_{n-1} + u dt (the membrane's update, docs/protocol.md 4.2); before the first step of a
@@ -269,6 +275,7 @@ class FluidParticipant {
   void checkpoint(const protocol::Message& msg) {
     const fs::path path = fs::path(protocol::read_directory(msg)) / "fluid.h5";
     io::CheckpointWriter w(path);
+    team_.gather_all();  // on several ranks: every cell's state here (the other slots are rewritten before a step reads them)
     const auto f = solver_->populations();
     w.write("populations", f, {f.size()});
     w.set_attribute("steps_done", static_cast<std::int64_t>(solver_->steps_done()));
@@ -346,6 +353,7 @@ class FluidParticipant {
   [[noreturn]] void fail(const std::string& cause, const std::string& fix) { throw Error(cause, fix); }
 
   participant::Participant& link_;
+  fluid::FluidTeam& team_;
   fluid::FluidScene scene_;
   fluid::Geometry geometry_;
   std::unique_ptr<fluid::FluidSolver> solver_;
@@ -373,8 +381,17 @@ int main(int argc, char** argv) {
   participant::add_command_line(app, endpoint, options);
   options.capabilities.emplace_back(protocol::streamed_steps);
   CLI11_PARSE(app, argc, argv);
-  return participant::run_main("fluid", endpoint, options, [](participant::Participant& link) {
-    FluidParticipant fluid(link);
-    fluid.serve();
+  if (!fluid::FluidTeam::launched_by_mpi()) {
+    fluid::FluidTeam one;
+    return participant::run_main("fluid", endpoint, options, [&](participant::Participant& link) {
+      FluidParticipant fluid(link, one);
+      fluid.serve();
+    });
+  }
+  return fluid::run_ranks(argc, argv, [&](fluid::FluidTeam& team) {
+    return participant::run_main("fluid", endpoint, options, [&](participant::Participant& link) {
+      FluidParticipant fluid(link, team);
+      fluid.serve();
+    });
   });
 }

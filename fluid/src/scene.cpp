@@ -88,6 +88,11 @@ FluidScene read_fluid_scene(ConfigNode& root, const std::filesystem::path& scene
                         "give the charging phase's tau, e.g. 0.6 (smaller charges faster, TRT keeps it accurate)");
   }
   s.params.mach_limit = fluid.number_or("mach_limit", 0.1);
+  // MPI ranks `plexus run` starts the fluid on (docs/fluid.md, "Running the fluid on several ranks").
+  s.ranks = static_cast<int>(fluid.integer_or("ranks", 1));
+  if (s.ranks < 1 || s.ranks > 4096)
+    fluid.fail("ranks", "ranks = " + std::to_string(s.ranks) + " is not between 1 and 4096",
+               "give the number of MPI ranks of the fluid, e.g. ranks = 2 (1: one process)");
   fluid.require_range("mach_limit", s.params.mach_limit, 1e-6, 0.3, "keep Ma = u / c_s below 0.3 (0.1 is the usual limit)");
 
   ConfigNode domain = root.table("domain");

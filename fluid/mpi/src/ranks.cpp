@@ -122,9 +122,10 @@ void FluidRanks::unpack(std::span<const std::int32_t> cells, int owner, const do
 }
 
 void FluidRanks::gather(std::span<const std::int32_t> cells, int root) {
-  if (size_ == 1) return;
+  if (size_ == 1 || cells.empty()) return;  // the same list on every rank: all skip alike
   std::vector<double> mine;
   if (rank_ != root) {
+    if (owned_count(cells, rank_) == 0) return;  // the root knows it and expects nothing
     pack(cells, rank_, mine);
     check(MPI_Send(mine.data(), static_cast<int>(mine.size()), MPI_DOUBLE, root, HaloPlan::phases, comm_),
           "MPI_Send of the fluid state to the root");
@@ -134,6 +135,7 @@ void FluidRanks::gather(std::span<const std::int32_t> cells, int root) {
   for (int r = 0; r < size_; ++r) {
     if (r == root) continue;
     in.resize(owned_count(cells, r) * q_);
+    if (in.empty()) continue;
     check(MPI_Recv(in.data(), static_cast<int>(in.size()), MPI_DOUBLE, r, HaloPlan::phases, comm_, MPI_STATUS_IGNORE),
           "MPI_Recv of the fluid state on the root");
     unpack(cells, r, in.data());

@@ -76,6 +76,7 @@ struct FluidScene {
   bool wall_defaults = true;
   std::optional<bool> spin_up;  // not given: the launcher decides (inlet and cells)
   std::optional<double> spin_up_tau;  // not given: fast_spin_up_tau of the geometry
+  int ranks = 1;  // [fluid] ranks: MPI ranks of plexus-fluid (plexus run --fluid-ranks overrides)
 };
 
 // Reads and validates the four sections (unknown keys refused); errors are ConfigError

@@ -1,0 +1,223 @@
+// plexus-fluid on several MPI ranks (team.hpp).
+#include "team.hpp"
+
+#include <chrono>
+#include <cstring>
+#include <iostream>
+#include <thread>
+#include <string>
+#include <type_traits>
+
+#include "plexus/common/error.hpp"
+
+namespace plexus::fluid {
+
+#ifdef PLEXUS_HAVE_MPI
+namespace {
+
+template <class T>
+void broadcast_value(T& v, MPI_Comm comm) {
+  static_assert(std::is_trivially_copyable_v<T>);
+  MPI_Bcast(&v, static_cast<int>(sizeof(T)), MPI_BYTE, 0, comm);
+}
+
+template <class T>
+void broadcast_vector(std::vector<T>& v, MPI_Comm comm) {
+  static_assert(std::is_trivially_copyable_v<T>);
+  std::uint64_t n = v.size();
+  broadcast_value(n, comm);
+  v.resize(n);
+  MPI_Bcast(v.data(), static_cast<int>(n * sizeof(T)), MPI_BYTE, 0, comm);
+}
+
+// The geometry and parameters, from rank 0 to every rank (the same binary on every rank, so the
+// plain structs go as bytes).
+void broadcast_geometry(Geometry& g, FluidParams& p, DeltaKernel& kernel, MPI_Comm comm) {
+  broadcast_value(g.nx, comm);
+  broadcast_value(g.ny, comm);
+  broadcast_value(g.nz, comm);
+  broadcast_vector(g.solid, comm);
+  broadcast_value(g.faces, comm);
+  broadcast_vector(g.inlet_profile, comm);
+  broadcast_value(g.origin, comm);
+  broadcast_value(g.dx, comm);
+  broadcast_value(p, comm);
+  broadcast_value(kernel, comm);
+}
+
+}  // namespace
+
+// The next command from rank 0: a non-blocking broadcast tested in a loop that yields the core
+// (rank 0, the coupler and a membrane may share it: MPI's blocking calls poll) and, once rank 0
+// has been quiet for 20 ms (waiting for a membrane, writing output), sleeps up to 1 ms a turn.
+// Between two steps the wait is short, and a sleep there would add its length to every step.
+int FluidTeam::next_command() {
+  int op = 0;
+  MPI_Request request;
+  MPI_Ibcast(&op, 1, MPI_INT, 0, comm_, &request);
+  int done = 0;
+  const auto start = std::chrono::steady_clock::now();
+  auto pause = std::chrono::microseconds(0);
+  for (;;) {
+    MPI_Test(&request, &done, MPI_STATUS_IGNORE);
+    if (done) break;
+    if (std::chrono::steady_clock::now() - start < std::chrono::milliseconds(20)) {
+      std::this_thread::yield();
+    } else {
+      pause = std::min(std::chrono::microseconds(1000), pause + std::chrono::microseconds(20));
+      std::this_thread::sleep_for(pause);
+    }
+  }
+  return op;
+}
+
+void FluidTeam::command(Op op) {
+  int code = op;
+  MPI_Request request;
+  MPI_Ibcast(&code, 1, MPI_INT, 0, comm_, &request);  // matches the followers' MPI_Ibcast
+  MPI_Wait(&request, MPI_STATUS_IGNORE);
+}
+
+void FluidTeam::start(const Geometry& geometry, const FluidParams& params, DeltaKernel kernel, FluidSolver& solver,
+                      int check_interval) {
+  check_interval_ = check_interval;
+  if (!several()) return;
+  Geometry g = geometry;
+  FluidParams p = params;
+  kernel_ = kernel;
+  broadcast_geometry(g, p, kernel_, comm_);
+  broadcast_value(check_interval_, comm_);
+  ranks_ = std::make_unique<FluidRanks>(comm_, solver);
+  ranks_->broadcast_populations();
+}
+
+void FluidTeam::follow() {
+  Geometry g;
+  FluidParams p;
+  broadcast_geometry(g, p, kernel_, comm_);
+  broadcast_value(check_interval_, comm_);
+  own_solver_ = make_solver(g, p);
+  FluidSolver& solver = *own_solver_;
+  ranks_ = std::make_unique<FluidRanks>(comm_, solver);
+  ranks_->broadcast_populations();
+  std::vector<double> positions, forces;
+  for (;;) {
+    const int op = next_command();
+    switch (op) {
+      case op_spread:
+        broadcast_vector(positions, comm_);
+        broadcast_vector(forces, comm_);
+        spread_forces(kernel_, positions, forces, solver);
+        break;
+      case op_step:
+        step_here(solver, check_interval_);
+        solver.force_field().clear();  // rank 0 clears after its interpolation
+        break;
+      case op_gather: ranks_->gather_all(); break;
+      case op_finish: return;
+      default:
+        throw Error("plexus-fluid rank " + std::to_string(rank_) + ": unknown command " + std::to_string(op) +
+                        " from rank 0",
+                    "run the same plexus-fluid binary on every rank");
+    }
+  }
+}
+
+std::size_t FluidTeam::spread(DeltaKernel kernel, std::span<const double> positions, std::span<const double> forces,
+                              FluidSolver& solver) {
+  if (several()) {
+    command(op_spread);
+    std::vector<double> x(positions.begin(), positions.end()), f(forces.begin(), forces.end());
+    broadcast_vector(x, comm_);
+    broadcast_vector(f, comm_);
+  }
+  return spread_forces(kernel, positions, forces, solver);
+}
+
+void FluidTeam::step(FluidSolver& solver) {
+  if (!several()) return solver.step();
+  command(op_step);
+  step_here(solver, check_interval_);
+}
+
+void FluidTeam::step_here(FluidSolver& solver, int check_interval) {
+  solver.step();
+  if (check_interval > 0 && solver.steps_done() % check_interval == 0) ranks_->gather_all();
+  else ranks_->gather(solver.force_field().touched);
+}
+
+void FluidTeam::gather_all() {
+  if (!several()) return;
+  command(op_gather);
+  ranks_->gather_all();
+}
+
+void FluidTeam::finish() {
+  if (!several() || finished_) return;
+  finished_ = true;
+  command(op_finish);
+}
+
+std::string FluidTeam::summary() const {
+  if (!several()) return "fluid: 1 rank\n";
+  char line[256];
+  const Decomposition& d = ranks_->decomposition();
+  std::snprintf(line, sizeof line,
+                "fluid: %d ranks, bricks by fluid cells (Morton curve): imbalance %.2f %%, halo %zu populations "
+                "(%.1f KiB) per step\n",
+                size_, 100 * d.imbalance(), ranks_->halo_populations_per_step(),
+                ranks_->halo_populations_per_step() * 8.0 / 1024);
+  return line;
+}
+
+int run_ranks(int& argc, char**& argv, const std::function<int(FluidTeam&)>& participant) {
+  MPI_Init(&argc, &argv);
+  FluidTeam team(MPI_COMM_WORLD);
+  int code = 0;
+  try {
+    if (team.rank() == 0) {
+      code = participant(team);
+      if (code == 0) team.finish();
+    } else {
+      team.follow();
+    }
+  } catch (const Error& e) {
+    std::cerr << "fluid rank " << team.rank() << ": error: " << e.message() << "\n";
+    code = 1;
+  } catch (const std::exception& e) {
+    std::cerr << "fluid rank " << team.rank() << ": error: " << e.what() << "\n";
+    code = 1;
+  }
+  if (code != 0) {
+    std::cerr << "fluid rank " << team.rank() << " of " << team.size() << ": exits with " << code
+              << "; aborting the other fluid ranks\n"
+              << std::flush;
+    MPI_Abort(MPI_COMM_WORLD, code);
+  }
+  MPI_Finalize();
+  return code;
+}
+
+#else  // one rank, no MPI
+
+int run_ranks(int&, char**&, const std::function<int(FluidTeam&)>& participant) {
+  FluidTeam one;
+  return participant(one);
+}
+
+void FluidTeam::start(const Geometry&, const FluidParams&, DeltaKernel, FluidSolver&, int) {}
+void FluidTeam::follow() {}
+std::size_t FluidTeam::spread(DeltaKernel kernel, std::span<const double> positions, std::span<const double> forces,
+                              FluidSolver& solver) {
+  return spread_forces(kernel, positions, forces, solver);
+}
+void FluidTeam::step(FluidSolver& solver) { solver.step(); }
+void FluidTeam::step_here(FluidSolver& solver, int) { solver.step(); }
+void FluidTeam::gather_all() {}
+void FluidTeam::finish() {}
+void FluidTeam::command(Op) {}
+std::string FluidTeam::summary() const { return "fluid: 1 rank\n"; }
+
+#endif
+
+}  // namespace plexus::fluid

@@ -1,0 +1,98 @@
+// plexus-fluid on several MPI ranks (docs/fluid.md, "Running the fluid on several ranks").
+// Rank 0 is the participant: it alone talks to the coupler, with the protocol unchanged, and
+// tells the other ranks (the followers) what to do next by MPI: spread these forces, step,
+// send the root your cells, finish. Every rank holds the same solver (the same bricks) and
+// sweeps its own share; the forces are spread on every rank from the same arrays in the same
+// order, so each cell's force sums in the single-process order; the velocities are interpolated
+// on rank 0 from the stencil cells' state, which their owners send it after each step. So every
+// number rank 0 sends the coupler or writes is the single process's, bit for bit.
+// Without MPI (or started without mpirun) FluidTeam is one rank and calls the solver directly.
+#pragma once
+#include <cstdlib>
+#include <functional>
+#include <string>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "plexus/fluid/ibm.hpp"
+#include "plexus/fluid/solver.hpp"
+
+#ifdef PLEXUS_HAVE_MPI
+#include <mpi.h>
+
+#include "plexus/fluid/ranks.hpp"
+#endif
+
+namespace plexus::fluid {
+
+class FluidTeam {
+ public:
+  // True when a launcher of MPI jobs started this process (OpenMPI's mpirun, Slurm's srun, or
+  // any PMIx launcher): only then is MPI initialised, so the single-process fluid never
+  // touches MPI.
+  static bool launched_by_mpi() {
+#ifdef PLEXUS_HAVE_MPI
+    for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_SIZE"})
+      if (std::getenv(v)) return true;
+#endif
+    return false;
+  }
+
+  FluidTeam() = default;
+#ifdef PLEXUS_HAVE_MPI
+  explicit FluidTeam(MPI_Comm comm) : comm_(comm) {
+    MPI_Comm_rank(comm, &rank_);
+    MPI_Comm_size(comm, &size_);
+  }
+#endif
+  int rank() const { return rank_; }
+  int size() const { return size_; }
+  bool several() const { return size_ > 1; }
+
+  // Rank 0, once its solver holds the populations it starts from (at rest, spun up or restored):
+  // the followers build the same solver, the bricks are shared out, and every rank starts from
+  // rank 0's populations. Collective with follow().
+  // check_interval: the steps between two stability checks, which read every cell on rank 0.
+  void start(const Geometry& geometry, const FluidParams& params, DeltaKernel kernel, FluidSolver& solver,
+             int check_interval);
+  // The followers' side: build, then obey rank 0 until it says finish. Returns on finish.
+  void follow();
+
+  // Rank 0: the points' forces onto the grid, on every rank.
+  std::size_t spread(DeltaKernel kernel, std::span<const double> positions, std::span<const double> forces,
+                     FluidSolver& solver);
+  // Rank 0: one step on every rank; then rank 0 holds the state of every cell the interpolation
+  // reads (the cells the forces were spread to) and, every check_interval steps, of every cell.
+  void step(FluidSolver& solver);
+  // Rank 0: every fluid cell's state to rank 0 (output, checkpoints).
+  void gather_all();
+  // Rank 0: the followers finish (BYE, or rank 0 leaves on an error).
+  void finish();
+
+  // This rank's decomposition figures, for the log.
+  std::string summary() const;
+
+ private:
+  enum Op : int { op_spread = 1, op_step, op_gather, op_finish };
+  void command(Op op);
+  int next_command();
+  void step_here(FluidSolver& solver, int check_interval);
+  int rank_ = 0, size_ = 1;
+#ifdef PLEXUS_HAVE_MPI
+  MPI_Comm comm_ = MPI_COMM_NULL;
+  std::unique_ptr<FluidRanks> ranks_;
+  std::unique_ptr<FluidSolver> own_solver_;  // the followers'
+  DeltaKernel kernel_ = DeltaKernel::Cosine4;
+#endif
+  int check_interval_ = 0;
+  bool finished_ = false;
+};
+
+// main() of an MPI job: initialises MPI; rank 0 runs `participant` (its exit code), the others
+// follow(). A rank that fails aborts the whole job (MPI_Abort), naming itself, so that no rank
+// waits for a partner that is gone; mpirun then ends every rank, and the coupler sees the fluid
+// leave. Without MPI: runs `participant` on one rank.
+int run_ranks(int& argc, char**& argv, const std::function<int(FluidTeam&)>& participant);
+
+}  // namespace plexus::fluid
