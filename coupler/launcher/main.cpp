@@ -333,8 +333,32 @@ fs::path find_program(const std::string& name) {
   throw Error("cannot find the program " + name + " next to " + here.string(), "build the project (./setup.sh build)");
 }
 
+// The fluid's command line under mpirun on `ranks` ranks of this machine (docs/fluid.md, "Running
+// the fluid on several ranks"): oversubscribed and unbound, since the coupler and the membrane
+// share the cores; as root, mpirun wants that said. PLEXUS_MPIRUN names another mpirun.
+std::vector<std::string> under_mpirun(int ranks, std::vector<std::string> args) {
+  const char* given = std::getenv("PLEXUS_MPIRUN");
+  fs::path mpirun = given && *given ? given : "mpirun";
+  if (mpirun.filename() == mpirun) {  // a bare name: looked up on PATH (the launcher execs a path)
+    std::istringstream path(std::getenv("PATH") ? std::getenv("PATH") : "");
+    for (std::string dir; std::getline(path, dir, ':');)
+      if (!dir.empty() && access((fs::path(dir) / mpirun).c_str(), X_OK) == 0) {
+        mpirun = fs::path(dir) / mpirun;
+        break;
+      }
+  }
+  if (access(mpirun.c_str(), X_OK) != 0)
+    throw Error("the fluid is to run on " + std::to_string(ranks) + " ranks, but " + mpirun.string() +
+                    " is not an executable mpirun",
+                "install openmpi-bin (./setup.sh does), set PLEXUS_MPIRUN to your mpirun, or run the fluid on 1 rank");
+  std::vector<std::string> command{mpirun.string(), "-np", std::to_string(ranks), "--oversubscribe", "--bind-to", "none"};
+  if (geteuid() == 0) command.emplace_back("--allow-run-as-root");
+  command.insert(command.end(), args.begin(), args.end());
+  return command;
+}
+
 int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string endpoint, double grace,
-        bool overwrite, const fs::path& spin_up_file, mode_t dir_mode) {
+        bool overwrite, const fs::path& spin_up_file, mode_t dir_mode, int fluid_ranks) {
   if (!restart.empty()) {
     out = restart;
     scene_path = restart / "scene.toml";
@@ -418,6 +442,11 @@ int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string 
   if (!restart.empty()) coupler_args.push_back("--restart");
   std::vector<std::string> fluid_args, membrane_args;
   if (cs.has_fluid) fluid_args = participant_args("plexus-fluid", cs.fluid_key, "fluid_key");
+  if (cs.has_fluid && fluid_ranks == 0) {  // not on the command line: the scene's [fluid] ranks
+    ConfigNode fluid_root(doc.root, "");
+    fluid_ranks = fluid::read_fluid_scene(fluid_root, scene_path.parent_path()).ranks;
+  }
+  if (cs.has_fluid && fluid_ranks > 1) fluid_args = under_mpirun(fluid_ranks, fluid_args);
   if (cs.has_cells) membrane_args = participant_args("plexus-membrane", cs.membrane_key, "membrane_key");
   std::vector<launcher::Child> children;
   children.push_back(launcher::spawn("coupler", coupler_args, out / "coupler.log"));
@@ -459,6 +488,9 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingDirectory);
   run_cmd->add_option("--endpoint", endpoint, "coupler endpoint (default: ipc in the run directory)");
   run_cmd->add_option("--grace", grace, "seconds the others get to exit after one fails")->capture_default_str();
+  int fluid_ranks = 0;
+  run_cmd->add_option("--fluid-ranks", fluid_ranks, "run the fluid on N MPI ranks under mpirun (default: [fluid] ranks, 1)")
+      ->check(CLI::Range(1, 4096));
   std::string spin_up_file;
   run_cmd->add_option("--spin-up", spin_up_file, "start from this developed flow (spin_up.h5 of the same fluid scene)")
       ->check(CLI::ExistingFile);
@@ -519,7 +551,7 @@ int main(int argc, char** argv) {
     if (run_dir_mode.empty() || used != run_dir_mode.size() || mode > 0777 || !(mode & S_IRWXU))
       throw Error("--run-dir-mode '" + run_dir_mode + "' is not an octal mode that lets you in",
                   "give e.g. --run-dir-mode 0750 (the group may read the run) or 0700 (the default)");
-    return run(scene, out, restart, endpoint, grace, overwrite, spin_up_file, static_cast<mode_t>(mode));
+    return run(scene, out, restart, endpoint, grace, overwrite, spin_up_file, static_cast<mode_t>(mode), fluid_ranks);
   } catch (const Error& e) {
     std::cerr << "plexus: error: " << e.message() << "\n";
     return 1;
