@@ -32,3 +32,23 @@ if(PLEXUS_MPI)
                          ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1;OMP_WAIT_POLICY=PASSIVE")
   endforeach()
 endif()
+
+# plexus run with --fluid-ranks against one fluid rank: the whole coupled run (fields, cell files,
+# CSV), and a restart from a 2-rank checkpoint on 2 and on 1 rank.
+if(PLEXUS_MPI AND "coupler" IN_LIST PLEXUS_COMPONENTS AND "membrane" IN_LIST PLEXUS_COMPONENTS)
+  set(PLEXUS_RANKS_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1;OMP_WAIT_POLICY=PASSIVE")
+  add_test(NAME fluid_ranks_plexus_run_capsule
+           COMMAND ${CMAKE_COMMAND} -DPLEXUS=$<TARGET_FILE:plexus> -DPYTHON=/usr/bin/python3
+                   -DSCENE=${PROJECT_SOURCE_DIR}/configs/capsule_shear.toml
+                   "-DREPLACE=steps = 1200=>steps = 200,every = 600=>every = 100"
+                   -DRANKS=2\;3\;4 -DRESTART_RANKS=2\;1 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/fluid_ranks_plexus_run_capsule
+                   -P ${CMAKE_CURRENT_LIST_DIR}/ranks/plexus_run.cmake)
+  add_test(NAME fluid_ranks_plexus_run_channel
+           COMMAND ${CMAKE_COMMAND} -DPLEXUS=$<TARGET_FILE:plexus> -DPYTHON=/usr/bin/python3
+                   -DSCENE=${PROJECT_SOURCE_DIR}/configs/channel_poiseuille.toml
+                   "-DREPLACE=duration = \"2 ms\"=>duration = \"0.2 ms\",interval = \"0.5 ms\"=>interval = \"0.1 ms\""
+                   -DRANKS=2\;3 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/fluid_ranks_plexus_run_channel
+                   -P ${CMAKE_CURRENT_LIST_DIR}/ranks/plexus_run.cmake)
+  set_tests_properties(fluid_ranks_plexus_run_capsule fluid_ranks_plexus_run_channel PROPERTIES
+                       LABELS integration TIMEOUT 300 ENVIRONMENT "${PLEXUS_RANKS_ENV}")
+endif()
