@@ -16,6 +16,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 
@@ -31,6 +32,8 @@
 #include "plexus/coupler/scene.hpp"
 #include "plexus/fluid/contact.hpp"
 #include "plexus/fluid/mask.hpp"
+#include "plexus/fluid/partition.hpp"
+#include "plexus/fluid/solver.hpp"
 #include "plexus/fluid/scene.hpp"
 #include "plexus/fluid/spin_up.hpp"
 #include "plexus/io/checkpoint.hpp"
@@ -237,7 +240,32 @@ void spin_up(const fs::path& scene_path, const fs::path& out) {
 // Validates every section of the scene (what each participant will read) and prints the numbers.
 // For a mask scene, prints what the segmentation did and, if mask_out is given, writes the
 // segmented section there (fluid white) for the user to compare with the image.
-int check(const fs::path& scene_path, const fs::path& mask_out = {}) {
+// The fluid's decomposition over `ranks` MPI ranks (docs/fluid.md, "Running the fluid on several
+// ranks"): the balance of fluid cells and the populations that cross between ranks each step.
+void print_fluid_ranks(const fluid::Geometry& g, const fluid::FluidParams& params, int ranks) {
+  const auto solver = fluid::make_solver(g, params);
+  const fluid::Decomposition d = fluid::decompose_bricks(solver->fluid_bricks(), ranks);
+  const fluid::HaloPlan plan = solver->halo_plan(d.owner, ranks);
+  std::size_t most = 0;  // the populations the busiest rank sends per step
+  for (int from = 0; from < ranks; ++from) {
+    std::size_t sent = 0;
+    for (int phase = 0; phase < fluid::HaloPlan::phases; ++phase)
+      for (int to = 0; to < ranks; ++to) sent += plan.between(phase, from, to).size();
+    most = std::max(most, sent / 2);
+  }
+  const std::size_t halo = plan.populations_per_step();
+  const std::size_t q = params.lattice == fluid::LatticeKind::D3Q19 ? 19 : 27;
+  std::printf("fluid ranks: %d (bricks by fluid cells along a Morton curve): %zu to %zu fluid cells a rank, "
+              "imbalance %.2f %%\n"
+              "             halo %zu populations = %.1f KiB per step (%.2f %% of the %zu populations a step "
+              "updates), the busiest rank sends %.1f KiB\n",
+              ranks, *std::min_element(d.cells_per_rank.begin(), d.cells_per_rank.end()),
+              *std::max_element(d.cells_per_rank.begin(), d.cells_per_rank.end()), 100 * d.imbalance(), halo,
+              8.0 * halo / 1024, 100.0 * halo / (double(q) * solver->fluid_cells()), q * solver->fluid_cells(),
+              8.0 * most / 1024);
+}
+
+int check(const fs::path& scene_path, const fs::path& mask_out = {}, int fluid_ranks = 0) {
   const ConfigDocument doc = load_config_file(scene_path.string());
   ConfigNode root(doc.root, "");
   const fs::path dir = scene_path.parent_path();
@@ -263,6 +291,12 @@ int check(const fs::path& scene_path, const fs::path& mask_out = {}) {
     }
     const fluid::FluidReport r = fluid::report(fs_, &g);
     std::cout << fluid::format_report(r);
+    if (fluid_ranks == 0) fluid_ranks = fs_.ranks;
+    if (fluid_ranks > 1) {
+      std::cout << std::flush;
+      print_fluid_ranks(g, fs_.params, fluid_ranks);
+      std::fflush(stdout);
+    }
     dt = r.dt;
     viscosity = fs_.viscosity;
     // Characteristic shear rate for Ca: the wall shear rate, 4 U / L for a Poiseuille inlet of
@@ -479,6 +513,9 @@ int main(int argc, char** argv) {
   check_cmd->add_option("scene", scene, "scene file (TOML)")->required()->check(CLI::ExistingFile);
   std::string mask_out;
   check_cmd->add_option("--mask-out", mask_out, "write a mask scene's segmented section (PNG, fluid white) here");
+  int check_ranks = 0;
+  check_cmd->add_option("--fluid-ranks", check_ranks, "print the fluid's decomposition over N MPI ranks (default: [fluid] ranks)")
+      ->check(CLI::Range(1, 4096));
   auto* run_cmd = app.add_subcommand("run", "run a scene on this machine");
   std::string out, restart, endpoint;
   double grace = 10;
@@ -521,7 +558,7 @@ int main(int argc, char** argv) {
   compare_cmd->add_option("--id", cell_id, "which cell of the run the frames show")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {
-    if (*check_cmd) return check(scene, mask_out);
+    if (*check_cmd) return check(scene, mask_out, check_ranks);
     if (*table_cmd) return report::print_table(table_run);
     if (*compare_cmd) {
       const Quantity p = parse_quantity(pixel_size);
