@@ -1,0 +1,104 @@
+// The fluid on MPI ranks against OpenMP threads (docs/fluid.md, "Running the fluid on several
+// ranks"): MLUPS of one sweep, the halo bytes per step and the time in the exchange.
+//   mpirun -np R plexus-bench-lbm-ranks [--geometry dense|pillars] [--edge N] [--steps S] [--repetitions K]
+// One rank: the plain solver on OMP_NUM_THREADS threads. Several: the solver distributed by
+// FluidRanks, each rank on its own threads. The box of plexus-bench-lbm (dense periodic, or
+// staggered pillars between y walls), D3Q27 BGK, tau 0.8, no force. Each repetition: S steps
+// (even) between two barriers; MLUPS = fluid cells x S / wall time; the median and best of K.
+// Communication: the largest rank's seconds in MpiHaloExchange::exchange over its wall time.
+#include <mpi.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <omp.h>
+
+#include "plexus/fluid/ranks.hpp"
+#include "plexus/fluid/solver.hpp"
+
+using namespace plexus::fluid;
+
+namespace {
+
+Geometry dense_box(int n) {
+  Geometry g;
+  g.nx = g.ny = g.nz = n;
+  g.solid.assign(std::size_t(n) * n * n, 0);
+  for (auto& f : g.faces) f.kind = BoundaryKind::Periodic;
+  return g;
+}
+
+// The pillar box of bench_lbm.cpp: cylinders along z on a staggered grid between y walls.
+Geometry pillar_box(int n) {
+  Geometry g = dense_box(n);
+  g.face(Face::YMin).kind = g.face(Face::YMax).kind = BoundaryKind::Wall;
+  const double spacing = n / 4.0, radius = 0.33 * spacing;
+  for (int z = 0; z < n; ++z)
+    for (int y = 0; y < n; ++y)
+      for (int x = 0; x < n; ++x)
+        for (int i = 0; i < 5; ++i)
+          for (int j = 0; j < 5; ++j) {
+            const double cx = i * spacing + (j % 2) * spacing / 2, cy = j * spacing;
+            if (std::hypot(x - cx, y - cy) < radius) g.solid[g.index(x, y, z)] = 1;
+          }
+  return g;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  MPI_Init(&argc, &argv);
+  int rank = 0, size = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &size);
+  std::string geometry = "dense";
+  int edge = 128, steps = 20, repetitions = 7;
+  for (int k = 1; k + 1 < argc; k += 2) {
+    if (!std::strcmp(argv[k], "--geometry")) geometry = argv[k + 1];
+    else if (!std::strcmp(argv[k], "--edge")) edge = std::atoi(argv[k + 1]);
+    else if (!std::strcmp(argv[k], "--steps")) steps = 2 * std::max(1, std::atoi(argv[k + 1]) / 2);
+    else if (!std::strcmp(argv[k], "--repetitions")) repetitions = std::max(1, std::atoi(argv[k + 1]));
+  }
+  const Geometry geo = geometry == "pillars" ? pillar_box(edge) : dense_box(edge);
+  FluidParams p;
+  p.tau = 0.8;
+  auto solver = make_solver(geo, p);
+  std::unique_ptr<FluidRanks> ranks;
+  if (size > 1) ranks = std::make_unique<FluidRanks>(MPI_COMM_WORLD, *solver);
+  for (int s = 0; s < 4; ++s) solver->step();  // warm-up: first touch, huge pages
+  std::vector<double> rates;
+  double wall = 0;
+  const double exchange0 = ranks ? ranks->halo().seconds_in_exchange() : 0;
+  for (int r = 0; r < repetitions; ++r) {
+    MPI_Barrier(MPI_COMM_WORLD);
+    const double t0 = MPI_Wtime();
+    for (int s = 0; s < steps; ++s) solver->step();
+    MPI_Barrier(MPI_COMM_WORLD);
+    const double t = MPI_Wtime() - t0;
+    wall += t;
+    rates.push_back(double(solver->fluid_cells()) * steps / t / 1e6);
+  }
+  double exchange = ranks ? ranks->halo().seconds_in_exchange() - exchange0 : 0, most = 0;
+  MPI_Reduce(&exchange, &most, 1, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
+  std::uint64_t bytes = ranks ? ranks->halo().bytes_sent_per_step() : 0, all = 0;
+  MPI_Reduce(&bytes, &all, 1, MPI_UINT64_T, MPI_SUM, 0, MPI_COMM_WORLD);
+  if (rank == 0) {
+    std::sort(rates.begin(), rates.end());
+    std::printf("%d rank(s) x %d thread(s), %s %d^3 (%zu fluid cells), D3Q27 BGK, %d x %d steps: MLUPS median %.1f "
+                "best %.1f; halo %.1f KiB/step (all ranks); exchange %.1f %% of the wall time (busiest rank)%s\n",
+                size, omp_get_max_threads(), geometry.c_str(), edge, solver->fluid_cells(), repetitions, steps,
+                rates[rates.size() / 2], rates.back(), all / 1024.0, 100 * most / wall,
+                ranks ? "" : " [plain solver]");
+    if (ranks)
+      std::printf("  imbalance %.2f %%, %zu halo populations per step\n", 100 * ranks->decomposition().imbalance(),
+                  ranks->halo_populations_per_step());
+  }
+  MPI_Finalize();
+  return 0;
+}
