@@ -52,3 +52,16 @@ if(PLEXUS_MPI AND "coupler" IN_LIST PLEXUS_COMPONENTS AND "membrane" IN_LIST PLE
   set_tests_properties(fluid_ranks_plexus_run_capsule fluid_ranks_plexus_run_channel PROPERTIES
                        LABELS integration TIMEOUT 300 ENVIRONMENT "${PLEXUS_RANKS_ENV}")
 endif()
+
+# A fluid rank killed mid-run: every process gone within 10 s, naming the rank and the step.
+if(PLEXUS_MPI AND "coupler" IN_LIST PLEXUS_COMPONENTS AND "membrane" IN_LIST PLEXUS_COMPONENTS)
+  add_test(NAME fluid_ranks_killed
+           COMMAND ${CMAKE_CURRENT_LIST_DIR}/ranks/kill_rank.sh $<TARGET_FILE:plexus>
+                   ${PROJECT_SOURCE_DIR}/configs/capsule_shear.toml ${CMAKE_CURRENT_BINARY_DIR}/fluid_ranks_killed)
+  add_test(NAME fluid_ranks_killed_root
+           COMMAND ${CMAKE_CURRENT_LIST_DIR}/ranks/kill_rank.sh $<TARGET_FILE:plexus>
+                   ${PROJECT_SOURCE_DIR}/configs/capsule_shear.toml ${CMAKE_CURRENT_BINARY_DIR}/fluid_ranks_killed_root)
+  set_tests_properties(fluid_ranks_killed PROPERTIES LABELS integration TIMEOUT 120 ENVIRONMENT "${PLEXUS_RANKS_ENV}")
+  set_tests_properties(fluid_ranks_killed_root PROPERTIES LABELS integration TIMEOUT 120
+                       ENVIRONMENT "${PLEXUS_RANKS_ENV};KILL_RANK=0")
+endif()
