@@ -244,25 +244,29 @@ void spin_up(const fs::path& scene_path, const fs::path& out) {
 // ranks"): the balance of fluid cells and the populations that cross between ranks each step.
 void print_fluid_ranks(const fluid::Geometry& g, const fluid::FluidParams& params, int ranks) {
   const auto solver = fluid::make_solver(g, params);
-  const fluid::Decomposition d = fluid::decompose_bricks(solver->fluid_bricks(), ranks);
+  const fluid::Decomposition d = fluid::decompose(*solver, ranks);
   const fluid::HaloPlan plan = solver->halo_plan(d.owner, ranks);
-  std::size_t most = 0;  // the populations the busiest rank sends per step
+  std::size_t most = 0, messages = 0;  // the busiest rank's populations and messages sent per step
   for (int from = 0; from < ranks; ++from) {
-    std::size_t sent = 0;
+    std::size_t sent = 0, sends = 0;
     for (int phase = 0; phase < fluid::HaloPlan::phases; ++phase)
-      for (int to = 0; to < ranks; ++to) sent += plan.between(phase, from, to).size();
+      for (int to = 0; to < ranks; ++to) {
+        sent += plan.between(phase, from, to).size();
+        sends += !plan.between(phase, from, to).empty();
+      }
     most = std::max(most, sent / 2);
+    messages = std::max(messages, (sends + 1) / 2);
   }
   const std::size_t halo = plan.populations_per_step();
   const std::size_t q = params.lattice == fluid::LatticeKind::D3Q19 ? 19 : 27;
-  std::printf("fluid ranks: %d (bricks by fluid cells along a Morton curve): %zu to %zu fluid cells a rank, "
+  std::printf("fluid ranks: %d (bricks by fluid cells along a Morton curve over %s): %zu to %zu fluid cells a rank, "
               "imbalance %.2f %%\n"
               "             halo %zu populations = %.1f KiB per step (%.2f %% of the %zu populations a step "
-              "updates), the busiest rank sends %.1f KiB\n",
-              ranks, *std::min_element(d.cells_per_rank.begin(), d.cells_per_rank.end()),
+              "updates), the busiest rank sends %.1f KiB, at most %zu messages a rank\n",
+              ranks, d.curve == fluid::Curve::rows ? "rows" : "cells", *std::min_element(d.cells_per_rank.begin(), d.cells_per_rank.end()),
               *std::max_element(d.cells_per_rank.begin(), d.cells_per_rank.end()), 100 * d.imbalance(), halo,
               8.0 * halo / 1024, 100.0 * halo / (double(q) * solver->fluid_cells()), q * solver->fluid_cells(),
-              8.0 * most / 1024);
+              8.0 * most / 1024, messages);
 }
 
 int check(const fs::path& scene_path, const fs::path& mask_out = {}, int fluid_ranks = 0) {

@@ -163,9 +163,9 @@ std::string FluidTeam::summary() const {
   char line[256];
   const Decomposition& d = ranks_->decomposition();
   std::snprintf(line, sizeof line,
-                "fluid: %d ranks, bricks by fluid cells (Morton curve): imbalance %.2f %%, halo %zu populations "
+                "fluid: %d ranks, bricks by fluid cells (Morton curve over %s): imbalance %.2f %%, halo %zu populations "
                 "(%.1f KiB) per step\n",
-                size_, 100 * d.imbalance(), ranks_->halo_populations_per_step(),
+                size_, d.curve == Curve::rows ? "rows" : "cells", 100 * d.imbalance(), ranks_->halo_populations_per_step(),
                 ranks_->halo_populations_per_step() * 8.0 / 1024);
   return line;
 }

@@ -971,6 +971,18 @@ std::size_t HaloPlan::populations_per_step() const {
   return n / 2;
 }
 
+Decomposition decompose(const FluidSolver& solver, int ranks) {
+  const std::vector<BrickWeight> bricks = solver.fluid_bricks();
+  const int axis = solver.storage().brick_axis;
+  Decomposition best = decompose_bricks(bricks, ranks, axis, Curve::cells);
+  if (ranks == 1) return best;
+  Decomposition rows = decompose_bricks(bricks, ranks, axis, Curve::rows);
+  if (solver.halo_plan(rows.owner, ranks).populations_per_step() <
+      solver.halo_plan(best.owner, ranks).populations_per_step())
+    best = std::move(rows);
+  return best;
+}
+
 std::unique_ptr<FluidSolver> make_solver(const Geometry& geometry, const FluidParams& params) {
   validate(geometry, params);
   if (params.lattice == LatticeKind::D3Q19) return std::make_unique<LbmSolver<D3Q19>>(geometry, params);

@@ -1,4 +1,4 @@
-// Decomposition of the fluid bricks over ranks: Morton order, cut by fluid cells (partition.hpp).
+// Decomposition of the fluid bricks over ranks: a Morton curve cut by fluid cells (partition.hpp).
 #include "plexus/fluid/partition.hpp"
 
 #include <algorithm>
@@ -11,7 +11,7 @@ namespace plexus::fluid {
 namespace {
 
 // The bits of v (21 of them) spread to every third bit.
-std::uint64_t spread_bits(std::uint64_t v) {
+std::uint64_t spread_bits3(std::uint64_t v) {
   v &= 0x1fffff;
   v = (v | v << 32) & 0x1f00000000ffffULL;
   v = (v | v << 16) & 0x1f0000ff0000ffULL;
@@ -21,11 +21,27 @@ std::uint64_t spread_bits(std::uint64_t v) {
   return v;
 }
 
+// The bits of v (21 of them) spread to every second bit.
+std::uint64_t spread_bits(std::uint64_t v) {
+  v &= 0x1fffff;
+  v = (v | v << 16) & 0x0000ffff0000ffffULL;
+  v = (v | v << 8) & 0x00ff00ff00ff00ffULL;
+  v = (v | v << 4) & 0x0f0f0f0f0f0f0f0fULL;
+  v = (v | v << 2) & 0x3333333333333333ULL;
+  v = (v | v << 1) & 0x5555555555555555ULL;
+  return v;
+}
+
 }  // namespace
 
 std::uint64_t morton_code(const std::array<int, 3>& p) {
-  return spread_bits(static_cast<std::uint64_t>(p[0])) | spread_bits(static_cast<std::uint64_t>(p[1])) << 1 |
-         spread_bits(static_cast<std::uint64_t>(p[2])) << 2;
+  return spread_bits3(static_cast<std::uint64_t>(p[0])) | spread_bits3(static_cast<std::uint64_t>(p[1])) << 1 |
+         spread_bits3(static_cast<std::uint64_t>(p[2])) << 2;
+}
+
+std::uint64_t curve_key(const std::array<int, 3>& p, int axis) {
+  const auto at = [&](int a) { return static_cast<std::uint64_t>(p[(axis + a) % 3]); };
+  return (spread_bits(at(1)) | spread_bits(at(2)) << 1) << 21 | at(0);
 }
 
 double Decomposition::imbalance() const {
@@ -36,11 +52,14 @@ double Decomposition::imbalance() const {
   return most / (total / static_cast<double>(cells_per_rank.size())) - 1;
 }
 
-Decomposition decompose_bricks(std::span<const BrickWeight> bricks, int ranks) {
+Decomposition decompose_bricks(std::span<const BrickWeight> bricks, int ranks, int brick_axis, Curve curve) {
   if (ranks < 1)
     throw Error("fluid decomposition: " + std::to_string(ranks) + " ranks", "run the fluid on at least 1 rank");
+  if (brick_axis < 0 || brick_axis > 2)
+    throw Error("fluid decomposition: brick axis " + std::to_string(brick_axis), "give 0, 1 or 2 (StorageReport::brick_axis)");
   Decomposition d;
   d.ranks = ranks;
+  d.curve = curve;
   d.owner.assign(bricks.size(), 0);
   d.cells_per_rank.assign(static_cast<std::size_t>(ranks), 0);
   std::vector<std::size_t> order(bricks.size());
@@ -51,8 +70,8 @@ Decomposition decompose_bricks(std::span<const BrickWeight> bricks, int ranks) {
       if (bricks[b].first_cell[a] < 0 || bricks[b].first_cell[a] >= (1 << 21))
         throw Error("fluid decomposition: brick at coordinate " + std::to_string(bricks[b].first_cell[a]) +
                         " outside 0 .. 2^21 - 1",
-                    "a box this large is beyond the Morton codes of partition.cpp");
-    code[b] = morton_code(bricks[b].first_cell);
+                    "a box this large is beyond the curve keys of partition.cpp");
+    code[b] = curve == Curve::rows ? curve_key(bricks[b].first_cell, brick_axis) : morton_code(bricks[b].first_cell);
   }
   // Ties (never for distinct bricks) broken by the given order, so the result is deterministic.
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return code[a] < code[b]; });

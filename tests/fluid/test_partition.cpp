@@ -32,10 +32,11 @@ int uneven(int x, int y, int z) { return 1 + (x * 7 + y * 3 + z * 5) % 8; }
 // Mutation: cut by bricks instead of cells (r = k * ranks / bricks) -> the uneven case's imbalance
 // exceeds the bound.
 TEST(Partition, EveryBrickOwnedOnceAndBalancedByFluidCells) {
+  for (Curve curve : {Curve::cells, Curve::rows})
   for (auto weights : {full, uneven})
     for (int ranks : {1, 2, 3, 4, 7, 16}) {
       const auto bricks = box_bricks(6, 20, 14, weights);
-      const Decomposition d = decompose_bricks(bricks, ranks);
+      const Decomposition d = decompose_bricks(bricks, ranks, 0, curve);
       ASSERT_EQ(d.owner.size(), bricks.size());
       std::size_t total = 0, sum = 0;
       for (const auto& b : bricks) total += static_cast<std::size_t>(b.fluid_cells);
@@ -52,23 +53,24 @@ TEST(Partition, EveryBrickOwnedOnceAndBalancedByFluidCells) {
     }
 }
 
-// The pieces are consecutive along the Morton curve: every rank's codes form one interval.
+// The pieces are consecutive along the curve: every rank's codes form one interval.
 TEST(Partition, PiecesAreConsecutiveAlongTheCurve) {
   const auto bricks = box_bricks(5, 17, 9, uneven);
-  const Decomposition d = decompose_bricks(bricks, 5);
+  const Decomposition d = decompose_bricks(bricks, 5, 0, Curve::rows);
   std::vector<std::size_t> order(bricks.size());
   std::iota(order.begin(), order.end(), std::size_t(0));
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return morton_code(bricks[a].first_cell) < morton_code(bricks[b].first_cell);
+    return curve_key(bricks[a].first_cell, 0) < curve_key(bricks[b].first_cell, 0);
   });
   for (std::size_t k = 1; k < order.size(); ++k) EXPECT_LE(d.owner[order[k - 1]], d.owner[order[k]]);
 }
 
 TEST(Partition, NoRankEmptyWithFewUnevenBricks) {
   std::vector<BrickWeight> bricks{{{0, 0, 0}, 8}, {{8, 0, 0}, 1}, {{0, 1, 0}, 1}, {{8, 1, 0}, 8}};
-  const Decomposition d = decompose_bricks(bricks, 4);
+  const Decomposition d = decompose_bricks(bricks, 4, 0, Curve::cells);
   for (std::size_t c : d.cells_per_rank) EXPECT_GT(c, 0u);
-  EXPECT_THROW(decompose_bricks(bricks, 0), plexus::Error);
+  EXPECT_THROW(decompose_bricks(bricks, 0, 0, Curve::cells), plexus::Error);
+  EXPECT_THROW(decompose_bricks(bricks, 2, 3, Curve::rows), plexus::Error);
 }
 
 TEST(Partition, MortonCodeInterleavesXLowest) {
@@ -76,6 +78,19 @@ TEST(Partition, MortonCodeInterleavesXLowest) {
   EXPECT_EQ(morton_code({0, 1, 0}), 2u);
   EXPECT_EQ(morton_code({0, 0, 1}), 4u);
   EXPECT_EQ(morton_code({3, 0, 0}), 9u);
+}
+
+// Rows (the two axes after the brick axis) interleaved, then the brick axis within a row.
+TEST(Partition, CurveKeyOrdersRowsThenAlongTheBrickAxis) {
+  const std::uint64_t row = std::uint64_t(1) << 21;
+  EXPECT_EQ(curve_key({5, 0, 0}, 0), 5u);
+  EXPECT_EQ(curve_key({0, 1, 0}, 0), row);
+  EXPECT_EQ(curve_key({0, 0, 1}, 0), 2 * row);
+  EXPECT_EQ(curve_key({0, 3, 0}, 0), 5 * row);
+  EXPECT_EQ(curve_key({1, 0, 0}, 2), row);  // brick axis z: rows (x, y), x the lower bit
+  EXPECT_EQ(curve_key({0, 1, 0}, 2), 2 * row);
+  EXPECT_EQ(curve_key({0, 0, 9}, 2), 9u);
+  EXPECT_LT(curve_key({1000, 0, 0}, 0), curve_key({0, 1, 0}, 0));
 }
 
 // The halo plan of a pillar channel on 3 ranks: nothing sent to oneself, every list sorted and
@@ -87,7 +102,7 @@ TEST(HaloPlan, ListsAreSortedUniqueAndBetweenDifferentRanks) {
   FluidParams p;
   p.tau = 0.8;
   auto solver = make_solver(geo, p);
-  const Decomposition d = decompose_bricks(solver->fluid_bricks(), 3);
+  const Decomposition d = decompose(*solver, 3);
   const HaloPlan plan = solver->halo_plan(d.owner, 3);
   std::size_t total = 0;
   for (int phase = 0; phase < HaloPlan::phases; ++phase)
@@ -102,6 +117,23 @@ TEST(HaloPlan, ListsAreSortedUniqueAndBetweenDifferentRanks) {
   EXPECT_GT(total, 0u);
   EXPECT_EQ(plan.populations_per_step(), total / 2);
   // One rank: no halo at all.
-  const Decomposition one = decompose_bricks(solver->fluid_bricks(), 1);
+  const Decomposition one = decompose(*solver, 1);
   EXPECT_EQ(solver->halo_plan(one.owner, 1).populations_per_step(), 0u);
+}
+
+// decompose() takes the curve with the smaller halo. Mutation: always Curve::rows -> the long
+// channel (rows along x, the flow) gets the larger halo and this fails.
+TEST(HaloPlan, DecomposeTakesTheCurveWithTheSmallerHalo) {
+  Geometry geo = rectangular_duct({96, 12, 10}, periodic_ends());
+  FluidParams p;
+  p.tau = 0.8;
+  p.brick_axis = 0;  // rows along the flow
+  auto solver = make_solver(geo, p);
+  const auto halo = [&](const Decomposition& d) { return solver->halo_plan(d.owner, 4).populations_per_step(); };
+  const Decomposition cells = decompose_bricks(solver->fluid_bricks(), 4, 0, Curve::cells);
+  const Decomposition rows = decompose_bricks(solver->fluid_bricks(), 4, 0, Curve::rows);
+  const Decomposition chosen = decompose(*solver, 4);
+  EXPECT_EQ(halo(chosen), std::min(halo(cells), halo(rows)));
+  EXPECT_NE(halo(cells), halo(rows));
+  EXPECT_EQ(chosen.curve, halo(cells) <= halo(rows) ? Curve::cells : Curve::rows);
 }

@@ -23,7 +23,7 @@ HaloPlan plan_of(MPI_Comm comm, FluidSolver& solver, std::span<const int> owner,
   int size = 1;
   MPI_Comm_size(comm, &size);
   const std::vector<BrickWeight> bricks = solver.fluid_bricks();
-  d = decompose_bricks(bricks, size);
+  d = decompose(solver, size);
   if (!owner.empty()) {
     if (owner.size() != bricks.size())
       throw Error("fluid MPI: " + std::to_string(owner.size()) + " owners for " + std::to_string(bricks.size()) +

@@ -144,6 +144,10 @@ class FluidSolver {
   virtual std::span<const std::int32_t> fluid_slots() const;
 };
 
+// The solver's fluid bricks over `ranks` ranks: both curves of partition.hpp, the one whose halo
+// plan moves fewer populations (ties: Curve::cells).
+Decomposition decompose(const FluidSolver& solver, int ranks);
+
 // Builds the solver for a geometry, refusing (plexus::Error, with the fix) tau <= 1/2,
 // wall or inlet velocities above the Mach limit and inconsistent boundaries.
 // Populations start at equilibrium with rho0 and u = 0.
