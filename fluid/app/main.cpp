@@ -381,7 +381,13 @@ int main(int argc, char** argv) {
   participant::add_command_line(app, endpoint, options);
   options.capabilities.emplace_back(protocol::streamed_steps);
   CLI11_PARSE(app, argc, argv);
-  if (!fluid::FluidTeam::launched_by_mpi()) {
+  if (!fluid::FluidTeam::has_mpi() && fluid::FluidTeam::launcher_size() > 1) {
+    std::cerr << "fluid: error: started as one of " << fluid::FluidTeam::launcher_size()
+              << " MPI ranks, but this plexus-fluid was built without MPI\n"
+                 "  fix: install openmpi-bin and libopenmpi-dev and rebuild (PLEXUS_MPI=ON), or run the fluid on 1 rank\n";
+    return 1;
+  }
+  if (!fluid::FluidTeam::has_mpi() || !fluid::FluidTeam::launched_by_mpi()) {
     fluid::FluidTeam one;
     return participant::run_main("fluid", endpoint, options, [&](participant::Participant& link) {
       FluidParticipant fluid(link, one);

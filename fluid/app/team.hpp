@@ -8,6 +8,7 @@
 // number rank 0 sends the coupler or writes is the single process's, bit for bit.
 // Without MPI (or started without mpirun) FluidTeam is one rank and calls the solver directly.
 #pragma once
+#include <algorithm>
 #include <cstdlib>
 #include <functional>
 #include <string>
@@ -32,11 +33,24 @@ class FluidTeam {
   // any PMIx launcher): only then is MPI initialised, so the single-process fluid never
   // touches MPI.
   static bool launched_by_mpi() {
-#ifdef PLEXUS_HAVE_MPI
     for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_SIZE"})
       if (std::getenv(v)) return true;
-#endif
     return false;
+  }
+  // Whether this binary can run as one of several ranks (built with PLEXUS_MPI).
+  static constexpr bool has_mpi() {
+#ifdef PLEXUS_HAVE_MPI
+    return true;
+#else
+    return false;
+#endif
+  }
+  // The job size the launcher announced (1 if none): a binary without MPI started as one of
+  // several ranks must refuse, or each rank would join the coupler as the fluid.
+  static int launcher_size() {
+    for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE"})
+      if (const char* n = std::getenv(v)) return std::max(1, std::atoi(n));
+    return 1;
   }
 
   FluidTeam() = default;
