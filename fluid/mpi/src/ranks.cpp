@@ -142,14 +142,6 @@ void FluidRanks::gather(std::span<const std::int32_t> cells, int root) {
   }
 }
 
-void FluidRanks::share_all() {
-  if (size_ == 1) return;
-  for (int root = 0; root < size_; ++root) {
-    // Every rank's cells to `root`, root after root: simple, and only at set-up and spin-up.
-    gather_all(root);
-  }
-}
-
 void FluidRanks::broadcast_populations(int root) {
   const std::span<double> f = solver_.mutable_populations();
   std::int64_t steps = solver_.steps_done();

@@ -56,8 +56,6 @@ class FluidRanks {
   void gather(std::span<const std::int32_t> cells, int root = 0);
   // Every fluid cell to root (output, checkpoints, the stability check).
   void gather_all(int root = 0) { gather(solver_.fluid_slots(), root); }
-  // Every fluid cell to every rank (before a change of every cell, such as change_relaxation).
-  void share_all();
   // root's populations to every rank (after a restore on root): with the step count.
   void broadcast_populations(int root = 0);
 
