@@ -18,6 +18,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 
@@ -33,6 +34,8 @@
 #include "plexus/coupler/scene.hpp"
 #include "plexus/fluid/contact.hpp"
 #include "plexus/fluid/mask.hpp"
+#include "plexus/fluid/partition.hpp"
+#include "plexus/fluid/solver.hpp"
 #include "plexus/fluid/scene.hpp"
 #include "plexus/fluid/spin_up.hpp"
 #include "plexus/io/checkpoint.hpp"
@@ -272,9 +275,39 @@ std::int64_t auto_exchange_interval(double step_number) {
   return k;
 }
 
+// The fluid's decomposition over `ranks` MPI ranks (docs/fluid.md, "Running the fluid on several
+// ranks"): the balance of fluid cells and the populations that cross between ranks each step.
+void print_fluid_ranks(const fluid::Geometry& g, const fluid::FluidParams& params, int ranks) {
+  const auto solver = fluid::make_solver(g, params);
+  const fluid::Decomposition d = fluid::decompose(*solver, ranks);
+  const fluid::HaloPlan plan = solver->halo_plan(d.owner, ranks);
+  std::size_t most = 0, messages = 0;  // the busiest rank's populations and messages sent per step
+  for (int from = 0; from < ranks; ++from) {
+    std::size_t sent = 0, sends = 0;
+    for (int phase = 0; phase < fluid::HaloPlan::phases; ++phase)
+      for (int to = 0; to < ranks; ++to) {
+        sent += plan.between(phase, from, to).size();
+        sends += !plan.between(phase, from, to).empty();
+      }
+    most = std::max(most, sent / 2);
+    messages = std::max(messages, (sends + 1) / 2);
+  }
+  const std::size_t halo = plan.populations_per_step();
+  const std::size_t q = params.lattice == fluid::LatticeKind::D3Q19 ? 19 : 27;
+  std::printf("fluid ranks: %d (bricks by fluid cells along a Morton curve over %s): %zu to %zu fluid cells a rank, "
+              "imbalance %.2f %%\n"
+              "             halo %zu populations = %.1f KiB per step (%.2f %% of the %zu populations a step "
+              "updates), the busiest rank sends %.1f KiB, at most %zu messages a rank\n",
+              ranks, d.curve == fluid::Curve::rows ? "rows" : "cells", *std::min_element(d.cells_per_rank.begin(), d.cells_per_rank.end()),
+              *std::max_element(d.cells_per_rank.begin(), d.cells_per_rank.end()), 100 * d.imbalance(), halo,
+              8.0 * halo / 1024, 100.0 * halo / (double(q) * solver->fluid_cells()), q * solver->fluid_cells(),
+              8.0 * most / 1024, messages);
+}
+
 // Prints what the scene runs at and refuses what cannot run; `exchange_interval` (if given)
 // receives the fluid steps per exchange, "auto" resolved.
-int check(const fs::path& scene_path, const fs::path& mask_out = {}, std::int64_t* exchange_interval = nullptr) {
+int check(const fs::path& scene_path, const fs::path& mask_out = {}, int fluid_ranks = 0,
+          std::int64_t* exchange_interval = nullptr) {
   const ConfigDocument doc = load_config_file(scene_path.string());
   ConfigNode root(doc.root, "");
   const fs::path dir = scene_path.parent_path();
@@ -301,6 +334,12 @@ int check(const fs::path& scene_path, const fs::path& mask_out = {}, std::int64_
     }
     const fluid::FluidReport r = fluid::report(fs_, &g);
     std::cout << fluid::format_report(r);
+    if (fluid_ranks == 0) fluid_ranks = fs_.ranks;
+    if (fluid_ranks > 1) {
+      std::cout << std::flush;
+      print_fluid_ranks(g, fs_.params, fluid_ranks);
+      std::fflush(stdout);
+    }
     dt = r.dt;
     viscosity = fs_.viscosity;
     // Characteristic shear rate for Ca: the wall shear rate, 4 U / L for a Poiseuille inlet of
@@ -388,8 +427,32 @@ fs::path find_program(const std::string& name) {
   throw Error("cannot find the program " + name + " next to " + here.string(), "build the project (./setup.sh build)");
 }
 
+// The fluid's command line under mpirun on `ranks` ranks of this machine (docs/fluid.md, "Running
+// the fluid on several ranks"): oversubscribed and unbound, since the coupler and the membrane
+// share the cores; as root, mpirun wants that said. PLEXUS_MPIRUN names another mpirun.
+std::vector<std::string> under_mpirun(int ranks, std::vector<std::string> args) {
+  const char* given = std::getenv("PLEXUS_MPIRUN");
+  fs::path mpirun = given && *given ? given : "mpirun";
+  if (mpirun.filename() == mpirun) {  // a bare name: looked up on PATH (the launcher execs a path)
+    std::istringstream path(std::getenv("PATH") ? std::getenv("PATH") : "");
+    for (std::string dir; std::getline(path, dir, ':');)
+      if (!dir.empty() && access((fs::path(dir) / mpirun).c_str(), X_OK) == 0) {
+        mpirun = fs::path(dir) / mpirun;
+        break;
+      }
+  }
+  if (access(mpirun.c_str(), X_OK) != 0)
+    throw Error("the fluid is to run on " + std::to_string(ranks) + " ranks, but " + mpirun.string() +
+                    " is not an executable mpirun",
+                "install openmpi-bin (./setup.sh does), set PLEXUS_MPIRUN to your mpirun, or run the fluid on 1 rank");
+  std::vector<std::string> command{mpirun.string(), "-np", std::to_string(ranks), "--oversubscribe", "--bind-to", "none"};
+  if (geteuid() == 0) command.emplace_back("--allow-run-as-root");
+  command.insert(command.end(), args.begin(), args.end());
+  return command;
+}
+
 int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string endpoint, double grace,
-        bool overwrite, const fs::path& spin_up_file, mode_t dir_mode) {
+        bool overwrite, const fs::path& spin_up_file, mode_t dir_mode, int fluid_ranks) {
   if (!restart.empty()) {
     out = restart;
     scene_path = restart / "scene.toml";
@@ -416,7 +479,7 @@ int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string 
   // section goes to DIR/geometry_mask.png.
   std::int64_t exchange_interval = 1;
   try {
-    check(scene_path, restart.empty() ? out / "geometry_mask.png" : fs::path(), &exchange_interval);
+    check(scene_path, restart.empty() ? out / "geometry_mask.png" : fs::path(), 0, &exchange_interval);
   } catch (...) {
     std::error_code ignored;
     if (created) fs::remove(out, ignored);  // a refused scene leaves no run directory (if still empty)
@@ -480,6 +543,11 @@ int run(fs::path scene_path, fs::path out, const fs::path& restart, std::string 
       coupler_args.push_back(a);
   std::vector<std::string> fluid_args, membrane_args;
   if (cs.has_fluid) fluid_args = participant_args("plexus-fluid", cs.fluid_key, "fluid_key");
+  if (cs.has_fluid && fluid_ranks == 0) {  // not on the command line: the scene's [fluid] ranks
+    ConfigNode fluid_root(doc.root, "");
+    fluid_ranks = fluid::read_fluid_scene(fluid_root, scene_path.parent_path()).ranks;
+  }
+  if (cs.has_fluid && fluid_ranks > 1) fluid_args = under_mpirun(fluid_ranks, fluid_args);
   if (cs.has_cells) membrane_args = participant_args("plexus-membrane", cs.membrane_key, "membrane_key");
   std::vector<launcher::Child> children;
   children.push_back(launcher::spawn("coupler", coupler_args, out / "coupler.log"));
@@ -512,6 +580,9 @@ int main(int argc, char** argv) {
   check_cmd->add_option("scene", scene, "scene file (TOML)")->required()->check(CLI::ExistingFile);
   std::string mask_out;
   check_cmd->add_option("--mask-out", mask_out, "write a mask scene's segmented section (PNG, fluid white) here");
+  int check_ranks = 0;
+  check_cmd->add_option("--fluid-ranks", check_ranks, "print the fluid's decomposition over N MPI ranks (default: [fluid] ranks)")
+      ->check(CLI::Range(1, 4096));
   auto* run_cmd = app.add_subcommand("run", "run a scene on this machine");
   std::string out, restart, endpoint;
   double grace = 10;
@@ -521,6 +592,9 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingDirectory);
   run_cmd->add_option("--endpoint", endpoint, "coupler endpoint (default: ipc in the run directory)");
   run_cmd->add_option("--grace", grace, "seconds the others get to exit after one fails")->capture_default_str();
+  int fluid_ranks = 0;
+  run_cmd->add_option("--fluid-ranks", fluid_ranks, "run the fluid on N MPI ranks under mpirun (default: [fluid] ranks, 1)")
+      ->check(CLI::Range(1, 4096));
   std::string spin_up_file;
   run_cmd->add_option("--spin-up", spin_up_file, "start from this developed flow (spin_up.h5 of the same fluid scene)")
       ->check(CLI::ExistingFile);
@@ -556,7 +630,7 @@ int main(int argc, char** argv) {
   compare_cmd->add_option("--id", cell_id, "which cell of the run the frames show")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {
-    if (*check_cmd) return check(scene, mask_out);
+    if (*check_cmd) return check(scene, mask_out, check_ranks);
     if (*table_cmd) return report::print_table(table_run);
     if (*compare_cmd) {
       const Quantity p = parse_quantity(pixel_size);
@@ -599,7 +673,7 @@ int main(int argc, char** argv) {
     if (run_dir_mode.empty() || used != run_dir_mode.size() || mode > 0777 || !(mode & S_IRWXU))
       throw Error("--run-dir-mode '" + run_dir_mode + "' is not an octal mode that lets you in",
                   "give e.g. --run-dir-mode 0750 (the group may read the run) or 0700 (the default)");
-    return run(scene, out, restart, endpoint, grace, overwrite, spin_up_file, static_cast<mode_t>(mode));
+    return run(scene, out, restart, endpoint, grace, overwrite, spin_up_file, static_cast<mode_t>(mode), fluid_ranks);
   } catch (const Error& e) {
     std::cerr << "plexus: error: " << e.message() << "\n";
     return 1;

@@ -24,6 +24,7 @@
 #include "plexus/io/fluid_output.hpp"
 #include "plexus/participant/command_line.hpp"
 #include "plexus/participant/participant.hpp"
+#include "team.hpp"
 
 namespace fs = std::filesystem;
 using namespace plexus;
@@ -49,7 +50,7 @@ struct Points {
 
 class FluidParticipant {
  public:
-  FluidParticipant(participant::Participant& link) : link_(link) {
+  FluidParticipant(participant::Participant& link, fluid::FluidTeam& team) : link_(link), team_(team) {
     const ConfigDocument doc = load_config_string(link.config(), "WELCOME config");
     ConfigNode root(doc.root, "");
     scene_ = fluid::read_fluid_scene(root, link.scene_dir());
@@ -69,6 +70,9 @@ class FluidParticipant {
       restore(*link.restart_directory());
     else
       start_from_spin_up(fs::path(link.run_directory()) / "spin_up.h5");
+    // Several ranks: the others build the same solver and start from these populations.
+    team_.start(geometry_, scene_.params, scene_.kernel, *solver_, stability_interval);
+    if (team_.several()) std::cout << team_.summary();
     const auto r = fluid::report(scene_, &geometry_);
     std::cout << fluid::format_report(r) << std::flush;
     link.accept({0, scene_.units.dt(), "fluid ready: " + std::to_string(r.fluid_cells) + " fluid cells, tau " +
@@ -85,6 +89,7 @@ class FluidParticipant {
         case MessageType::output: output(msg); break;
         case MessageType::checkpoint: checkpoint(msg); break;
         case MessageType::bye:
+          team_.finish();
           report_nodes_in_solid();
           link_.finish();
           return;
@@ -125,7 +130,7 @@ class FluidParticipant {
   // Spreads membrane forces (lattice units) at x with the cell-wall repulsion there (eq. 15).
   void spread_held(const std::string& origin, std::span<const double> x, std::vector<double> forces) {
     fluid::add_wall_forces(wall_distance_, scene_.wall_repulsion, x, forces);
-    if (fluid::spread_forces(scene_.kernel, x, forces, *solver_) > 0)
+    if (team_.spread(scene_.kernel, x, forces, *solver_) > 0)
       fail("a membrane node of " + origin + " left the fluid (its whole IBM stencil is solid or outside)",
            "place the cells further from walls and pillars, or refine domain.dx");
   }
@@ -142,7 +147,13 @@ class FluidParticipant {
     };
     if (auto bad = coupler::bad_time("time", msg.header.time)) return refuse(*bad);
     if (auto bad = coupler::first_bad_value("positions", nodes.positions)) return refuse(*bad);
-    if (auto bad = coupler::first_bad_value("forces", nodes.forces)) return refuse(*bad);
+    // A node force beyond 1000 lattice units (rho dx^4 / dt^2) would by itself drive its kernel's
+    // cells far past Mach 1 within the step: no membrane sends one that the fluid could survive.
+    const double force_bound = 1000 * scene_.units.scale(dim::force);
+    if (auto bad = coupler::first_bad_value("forces", nodes.forces, 3, force_bound,
+                                            "|F| <= 1000 lattice force units, " + coupler::number_text(force_bound) +
+                                                " N (one alone would drive its cells past Mach 1 within the step)"))
+      return refuse(*bad);
     const double n[3] = {double(geometry_.nx), double(geometry_.ny), double(geometry_.nz)};
     for (std::size_t i = 0; i < nodes.positions.size(); ++i) {
       const int a = static_cast<int>(i % 3);
@@ -183,7 +194,7 @@ class FluidParticipant {
       pending_walls_.reset();
     }
     for (std::int64_t j = 0; j < exchange_; ++j) {
-      solver_->step();
+      team_.step(*solver_);  // on several ranks: then the cells read below are here
       // Checked before the velocities go out, so that a blow-up stops the step it happened in.
       if (solver_->steps_done() % stability_interval == 0)
         if (auto bad = solver_->check_stability()) {
@@ -261,6 +272,7 @@ class FluidParticipant {
 
   void output(const protocol::Message& msg) {
     const fs::path dir = protocol::read_directory(msg);
+    team_.gather_all();
     auto files = write_fields(series(dir, true), msg.header.step, msg.header.time);
     // walls.csv needs X_n. After a step the fluid holds X_{n-1} and u(X_{n-1}), and X_n =
     // X_{n-1} + u dt (the membrane's update, docs/protocol.md 4.2); before the first step of a
@@ -305,6 +317,7 @@ class FluidParticipant {
   void checkpoint(const protocol::Message& msg) {
     const fs::path path = fs::path(protocol::read_directory(msg)) / "fluid.h5";
     io::CheckpointWriter w(path);
+    team_.gather_all();  // on several ranks: every cell's state here (the other slots are rewritten before a step reads them)
     const auto f = solver_->populations();
     w.write("populations", f, {f.size()});
     w.set_attribute("steps_done", static_cast<std::int64_t>(solver_->steps_done()));
@@ -385,6 +398,7 @@ class FluidParticipant {
   [[noreturn]] void fail(const std::string& cause, const std::string& fix) { throw Error(cause, fix); }
 
   participant::Participant& link_;
+  fluid::FluidTeam& team_;
   std::int64_t exchange_ = link_.exchange_interval();  // fluid steps per coupling step
   fluid::FluidScene scene_;
   fluid::Geometry geometry_;
@@ -414,8 +428,23 @@ int main(int argc, char** argv) {
   options.capabilities.emplace_back(protocol::streamed_steps);
   options.capabilities.emplace_back(protocol::exchange_interval);
   CLI11_PARSE(app, argc, argv);
-  return participant::run_main("fluid", endpoint, options, [](participant::Participant& link) {
-    FluidParticipant fluid(link);
-    fluid.serve();
+  if (!fluid::FluidTeam::has_mpi() && fluid::FluidTeam::launcher_size() > 1) {
+    std::cerr << "fluid: error: started as one of " << fluid::FluidTeam::launcher_size()
+              << " MPI ranks, but this plexus-fluid was built without MPI\n"
+                 "  fix: install openmpi-bin and libopenmpi-dev and rebuild (PLEXUS_MPI=ON), or run the fluid on 1 rank\n";
+    return 1;
+  }
+  if (!fluid::FluidTeam::has_mpi() || !fluid::FluidTeam::launched_by_mpi()) {
+    fluid::FluidTeam one;
+    return participant::run_main("fluid", endpoint, options, [&](participant::Participant& link) {
+      FluidParticipant fluid(link, one);
+      fluid.serve();
+    });
+  }
+  return fluid::run_ranks(argc, argv, [&](fluid::FluidTeam& team) {
+    return participant::run_main("fluid", endpoint, options, [&](participant::Participant& link) {
+      FluidParticipant fluid(link, team);
+      fluid.serve();
+    });
   });
 }
