@@ -27,12 +27,17 @@ std::string endpoint_of(const Target& t) { return "ipc://" + (t.work / "coupler.
 // The scene: the coupler reads only [time] and [coupling]; [fluid] makes it expect a fluid.
 // max_frame: the coupler refuses frames above 1 MiB (docs/protocol.md 3.5); a coupler that
 // does not know the key applies a limit of its own.
-Program start(const Target& t, const std::string& coupling = "") {
+// `extra`: more sections after [coupling] (e.g. [checkpoint]).
+void write_scene(const Target& t, const std::string& coupling, const std::string& extra = "") {
   std::ofstream(t.work / "scene.toml") << "[scene]\nname = \"conformance\"\n"
                                        << "[fluid]\nviscosity = \"1.2 mPa*s\"\n"
                                        << "[time]\nsteps = " << steps << "\n"
                                        << "[coupling]\nstep_timeout = \"5 s\"\nconnect_timeout = \"4 s\"\n"
-                                       << "heartbeat = \"1 s\"\nmax_frame = \"1 MiB\"\n" << coupling;
+                                       << "heartbeat = \"1 s\"\nmax_frame = \"1 MiB\"\n" << coupling << extra;
+}
+
+Program start(const Target& t, const std::string& coupling = "") {
+  write_scene(t, coupling);
   return Program({t.program.string(), "--scene", (t.work / "scene.toml").string(), "--out", (t.work / "run").string(),
                   "--endpoint", endpoint_of(t)},
                  t.work / "program.log");
@@ -81,6 +86,30 @@ void serve_to_bye(RawPeer& f, std::uint64_t from, double step_dt = dt) {
   }
   f.expect(MessageType::bye, 10s, "after the last STEP_DONE");
   f.send(protocol::make_bye("done"));
+}
+
+// Answers STEP with STEP_DONE and CHECKPOINT with a file of its own (`fluid.bin`, bytes that are not
+// HDF5: the coupler checksums what CHECKPOINT_DONE lists, docs/protocol.md 4.3) until BYE.
+void serve_with_checkpoints(RawPeer& f) {
+  for (;;) {
+    const auto in = f.receive(10s);
+    if (!in || !in->message)
+      throw Fail(in ? "a message the tool refused (" + in->refusal + ") where STEP, CHECKPOINT or BYE was due"
+                    : "no STEP, CHECKPOINT or BYE within 10 s");
+    const protocol::Message& m = *in->message;
+    if (m.type() == MessageType::step) {
+      f.send(protocol::make_step_done(m.header.step + 1, static_cast<double>(m.header.step + 1) * dt));
+    } else if (m.type() == MessageType::checkpoint) {
+      const std::filesystem::path dir = protocol::read_directory(m);
+      std::ofstream(dir / "fluid.bin") << "conformance fluid state at step " << m.header.step << "\n";
+      f.send(protocol::make_checkpoint_done(m.header.step, {"fluid.bin"}));
+    } else if (m.type() == MessageType::bye) {
+      f.send(protocol::make_bye("done"));
+      return;
+    } else {
+      throw Fail(std::string("got ") + std::string(protocol::name(m.type())) + " where STEP, CHECKPOINT or BYE was due");
+    }
+  }
 }
 
 // All steps and BYE after the handshake; the coupler must then exit 0 (`what` ended it).
@@ -273,6 +302,59 @@ std::vector<NamedCase> coupler_cases() {
            expect_exit(s.coupler, true, 10s, "the end of the run");
            std::filesystem::remove_all(t.work / "run");
          }
+         return true;
+       }},
+      // A run with a checkpoint at every step; then one byte of the participant's file in the latest
+      // checkpoint changed, and the coupler restarted with --restart: it must refuse before it
+      // welcomes anyone, exit non-zero and name the file (docs/protocol.md 4.4: the manifest's
+      // SHA-256 of every file). The intact checkpoint is restarted from first: its WELCOME carries
+      // the checkpoint directory as `restart`.
+      {"tampered-checkpoint",
+       [](const Target& t) {
+         write_scene(t, "", "[checkpoint]\nevery = 1\n");
+         {
+           Program coupler({t.program.string(), "--scene", (t.work / "scene.toml").string(), "--out",
+                            (t.work / "run").string(), "--endpoint", endpoint_of(t)},
+                           t.work / "program.log");
+           zmq::context_t ctx;
+           RawPeer f = RawPeer::dealer(ctx, endpoint_of(t), "fluid");
+           handshake(f);
+           serve_with_checkpoints(f);
+           expect_exit(coupler, true, 10s, "the end of a run with checkpoints");
+         }
+         std::string latest;
+         std::ifstream(t.work / "run" / "checkpoints" / "latest") >> latest;
+         if (latest.empty()) throw Fail("the coupler wrote no checkpoints/latest after a run with [checkpoint] every = 1");
+         const std::filesystem::path file = t.work / "run" / "checkpoints" / latest / "fluid.bin";
+         if (!std::filesystem::exists(file)) throw Fail("the latest checkpoint " + latest + " lacks the fluid's fluid.bin");
+         auto restart = [&](const std::string& log) {
+           return std::make_unique<Program>(
+               std::vector<std::string>{t.program.string(), "--scene", (t.work / "scene.toml").string(), "--out",
+                                        (t.work / "run").string(), "--endpoint", endpoint_of(t), "--restart"},
+               t.work / log);
+         };
+         {
+           auto coupler = restart("intact.log");
+           zmq::context_t ctx;
+           RawPeer f = RawPeer::dealer(ctx, endpoint_of(t), "fluid");
+           f.send(hello());
+           const protocol::Message w = f.expect(MessageType::welcome, 15s, "after HELLO to a coupler restarted intact");
+           if (w.map.text("restart").value_or("").find(latest) == std::string::npos)
+             throw Fail("the WELCOME of a restart does not name the checkpoint " + latest + " as `restart`");
+         }
+         {
+           std::fstream io(file, std::ios::in | std::ios::out | std::ios::binary);
+           io.seekp(0);
+           io.put('C');  // "conformance ..." -> "Conformance ..."
+         }
+         auto coupler = restart("tampered.log");
+         zmq::context_t ctx;
+         RawPeer f = RawPeer::dealer(ctx, endpoint_of(t), "fluid");
+         f.send(hello());
+         if (auto in = f.receive(3000ms); in && in->message && in->message->type() == MessageType::welcome)
+           throw Fail("the coupler welcomed a participant to a restart from a checkpoint whose fluid.bin was changed");
+         expect_exit(*coupler, false, 10s, "a restart from a tampered checkpoint");
+         expect_output_names(*coupler, {"fluid.bin"});
          return true;
        }},
       {"version-major-refused",

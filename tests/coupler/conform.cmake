@@ -28,6 +28,11 @@ if(TARGET plexus-conform AND TARGET plexus-fluid AND TARGET plexus-membrane)
   add_test(NAME conform_coupler_curve-unknown-key-refused
            COMMAND plexus-conform coupler --program $<TARGET_FILE:plexus-coupler> --case curve-unknown-key-refused)
   set_tests_properties(conform_coupler_curve-unknown-key-refused PROPERTIES LABELS integration TIMEOUT 60)
+  # A restart from a checkpoint whose participant file was changed is refused before any WELCOME.
+  add_test(NAME conform_coupler_tampered-checkpoint
+           COMMAND plexus-conform coupler --program $<TARGET_FILE:plexus-coupler> --case tampered-checkpoint)
+  set_tests_properties(conform_coupler_tampered-checkpoint PROPERTIES LABELS integration TIMEOUT 60
+                       FAIL_REGULAR_EXPRESSION "FAIL ")
   # Protocol 1.2 against a participant of 1.1 (docs/protocol.md 7): coupler side only.
   add_test(NAME conform_coupler_minor-1.1-peer
            COMMAND plexus-conform coupler --program $<TARGET_FILE:plexus-coupler> --case minor-1.1-peer)
