@@ -109,7 +109,9 @@ TEST(HaloPlan, ListsAreSortedUniqueAndBetweenDifferentRanks) {
     for (int from = 0; from < 3; ++from)
       for (int to = 0; to < 3; ++to) {
         const auto& list = plan.between(phase, from, to);
-        if (from == to) EXPECT_TRUE(list.empty());
+        if (from == to) {
+          EXPECT_TRUE(list.empty());
+        }
         EXPECT_TRUE(std::is_sorted(list.begin(), list.end()));
         EXPECT_EQ(std::set<std::uint32_t>(list.begin(), list.end()).size(), list.size());
         total += list.size();
