@@ -6,7 +6,8 @@ if(TARGET plexus-coupler AND TARGET plexus-fluid)
   add_dependencies(test_python_membrane plexus plexus-coupler plexus-fluid)
 endif()
 
-# Every participant case of plexus-conform against the Python membrane (docs/conformance.md).
+# The participant cases of protocol 1.1 of plexus-conform against the Python spring membrane (docs/conformance.md;
+# the independent membrane below takes all of them).
 if(TARGET plexus-conform)
   foreach(c IN ITEMS handshake-ok version-major-refused version-minor-accepted wrong-session unknown-type
                      truncated-frame oversized-frame out-of-order-sequence peer-killed peer-frozen
