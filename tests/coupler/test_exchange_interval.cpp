@@ -48,7 +48,7 @@ constexpr int col_volume = 4, col_taylor = 7;
 
 // Without cells nothing is held: k = 4 is the same 48 lattice steps as k = 1, stepped in fours, and
 // the velocity fields at the same lattice steps are bit-identical. Kills: a fluid that runs k - 1
-// steps per exchange, or k + 1 (fields differ, the inlet flow is still developing).
+// steps per exchange (fields differ, the inlet flow is still developing; checked).
 TEST(ExchangeInterval, FluidAloneIsBitIdentical) {
   std::vector<std::vector<fs::path>> frames;
   for (const int k : {1, 4}) {
@@ -104,7 +104,7 @@ TEST(ExchangeInterval, CapsuleInShearFollowsEveryStepExchange) {
 
 // plexus check: "auto" picks the largest k <= 64 with S_k = k (k+1)/2 S <= 1/2; an explicit scene
 // whose exchange interval puts S_k at or above 2 is refused, naming the exchange interval.
-// Kills: S_k taken as k S (auto would pick k = 56), the refusal left at the single-step S.
+// Kills: S_k taken as k S (auto picks k = 56, S_56 = 14 by the test's formula; checked).
 TEST(ExchangeInterval, CheckChoosesAndBoundsTheInterval) {
   const fs::path dir = fresh_directory("exchange-check");
   const fs::path scene = capsule_scene(dir, 100, 0, 0, "");

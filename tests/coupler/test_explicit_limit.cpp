@@ -36,8 +36,7 @@ constexpr int col_x = 1, col_volume = 4, col_cross_section = 6;
 
 // tau = 2, S = 2.37: refused, naming the step number and the fix; started anyway (the three programs
 // by hand, as plexus run would not), the fluid stops at its Mach limit within some hundred steps
-// (measured: step 100 of 1171). Kills: the refusal threshold raised to 3 (accepted; checked), the
-// step number computed without G's off-diagonal (S 18 times smaller, accepted).
+// (measured: step 100 of 1171). Kills: the refusal threshold raised to 3 (accepted; checked).
 TEST(ExplicitLimit, SeedCellAboveTheLimitIsRefusedAndBlowsUp) {
   const fs::path dir = fresh_directory("explicit-limit-refused");
   const fs::path scene = write_scene(dir, scene_text(2.0, "explicit"));
@@ -64,8 +63,7 @@ TEST(ExplicitLimit, SeedCellAboveTheLimitIsRefusedAndBlowsUp) {
 // two schemes differ by the implicit correction M (F(X+) - F(X)) dt, small for a cell this close to
 // equilibrium (item 2 of issue 10 measured equality to every printed digit at tau 0.51). Tolerances:
 // centroid travel 1 %, cross-section and volume 1e-4 of their value (their changes over 0.5 ms are
-// 3e-5 and 1e-4). Kills: the refusal threshold lowered to 1.5 (refused; checked), explicit Euler's
-// velocity scaled by 1.5 (travel off by 50 %).
+// 3e-5 and 1e-4). Kills: the refusal threshold lowered to 1.5 (refused; checked).
 TEST(ExplicitLimit, SeedCellBelowTheLimitRunsAndAgreesWithImplicit) {
   std::vector<std::vector<std::vector<double>>> series;
   for (const std::string update : {"explicit", "implicit"}) {

@@ -141,9 +141,7 @@ TEST(StepMobility, IsTheSymmetricGramMatrixOfTheKernels) {
 // 162-node capsule (H assembled column by column from central differences of the forces, c G from
 // the mobility applied to unit vectors), and explicit Euler with the fluid modelled as its step
 // response, X+ = X + dt c G F(X): stable just below S = 2, unstable just above, as 1 - S says.
-// Kills: the factor dt dropped from the result (the step number is 1/dt too large), G replaced by its
-// diagonal (S 18 times smaller: the toy blows up at 0.95 of the limit it reports), a forward
-// difference for H v (checked at 2e-3; the tolerance is 1e-3).
+// Kills: the factor dt dropped from the result (the step number is 1/dt too large; checked).
 TEST(ExplicitStepNumber, IsTheLargestEigenvalueOfTheStepMap) {
   Capsule c = capsule(3e-4, 3e-2, 2);
   const Eigen::Index n = c.mesh.vertices.cols(), dof = 3 * n;
