@@ -32,7 +32,7 @@ except ImportError:  # pragma: no cover - Debian 12 has Python 3.11
     tomllib = None
 
 VERSION_MAJOR = 1
-VERSION_MINOR = 2
+VERSION_MINOR = 3  # 1.3 adds only the fluid's reference meshes (docs/protocol.md 7): nothing for a membrane
 SOFTWARE_VERSION = "independent-membrane 0.1 (python, written from docs/protocol.md)"
 MAGIC = b"PLXS"
 HEADER = struct.Struct("<4sHHHHIQQQdd")

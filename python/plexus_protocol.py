@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 VERSION_MAJOR = 1
-VERSION_MINOR = 2
+VERSION_MINOR = 3
 # HELLO capability for streamed steps (docs/protocol.md 4.2.1): a membrane answers VELOCITIES(n) with
 # POSITIONS_FORCES(n+1); the coupler confirms with the WELCOME key of the same name.
 STREAMED_STEPS = "streamed_steps"

@@ -404,6 +404,9 @@ int check(const fs::path& scene_path, const fs::path& mask_out = {}, int fluid_r
                   << "\n";
       else
         std::cout << "contact: cell-wall repulsion off\n";
+      if (fs_.wall_gap_si > 0)
+        std::cout << "         no cell comes closer than " << fs_.wall_gap_si * 1e6 << " um (" << fs_.wall_gap
+                  << " dx) to a wall: the cell as a whole is held (wall_gap)\n";
       check_cell_placement(g, ms);
       if (ms.implicit.step_response > 0) warn_stiff_resolution(g, ms);
     } else {

@@ -113,14 +113,15 @@ int main(int argc, char** argv) {
                       "check the path given in the scene, relative to the scene file");
         p.attachments.push_back(protocol::Field::borrow_bytes(file, std::as_bytes(std::span<const char>(b.data(), b.size()))));
       }
-      // The cells' reference meshes (docs/protocol.md 4.1.2), written by plexus run.
-      if (part == "membrane") {
+      // The cells' reference meshes (docs/protocol.md 4.1.2), written by plexus run; the fluid gets
+      // them too (1.3), for the rigid wall contact of [contact] wall_force = "rigid".
+      if (part == "membrane" || (part == "fluid" && scene.has_cells)) {
         const auto meshes = coupler::reference_mesh_files(doc.root, settings.run_directory);
         for (const auto& name : meshes) {
           const auto& b = attachment_bytes.emplace_back(read_bytes(settings.run_directory / name));
           p.attachments.push_back(protocol::Field::borrow_bytes(name, std::as_bytes(std::span<const char>(b.data(), b.size()))));
         }
-        if (meshes.empty())
+        if (meshes.empty() && part == "membrane")
           std::cout << "coupler: no reference meshes in " << (settings.run_directory / "reference_meshes").string()
                     << " (plexus run writes them): " << role << " builds its cells from the config\n";
       }

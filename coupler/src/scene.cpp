@@ -15,7 +15,7 @@ const std::set<std::string> shared_sections{"output", "time", "contact"};
 const std::set<std::string> coupler_sections{"scene", "time", "output", "checkpoint", "coupling", "contact"};
 // [contact]: the fluid reads the wall keys (fluid/scene.hpp), the membrane the cell keys
 // (membrane/scene.hpp); the section as a whole is checked here.
-const std::set<std::string> contact_keys{"walls", "wall_range", "wall_strength", "cells", "cell_range", "cell_strength"};
+const std::set<std::string> contact_keys{"walls", "wall_range", "wall_strength", "wall_gap", "cells", "cell_range", "cell_strength"};
 
 // An interval given as a time ("1 ms") or as a step count (every = 10), not both.
 void interval(ConfigNode& node, double& seconds, std::int64_t& every) {
@@ -57,7 +57,7 @@ CouplerScene read_coupler_scene(ConfigNode& root, const std::filesystem::path& s
       if (!contact_keys.count(key))
         contact->fail(key, "unknown key",
                       "remove it or check its spelling; keys of [contact] are walls, wall_range, wall_strength, "
-                      "cells, cell_range, cell_strength");
+                      "wall_gap, cells, cell_range, cell_strength");
   if (auto scene = root.optional_table("scene")) {
     s.name = scene->string_or("name", "");
     s.description = scene->string_or("description", "");

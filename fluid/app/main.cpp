@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <iostream>
 #include <limits>
 #include <map>
@@ -66,6 +67,10 @@ class FluidParticipant {
     // row when the repulsion is off), exact within walls_reach cells of a wall.
     if (scene_.wall_repulsion.strength > 0)
       wall_distance_ = fluid::WallDistance(geometry_, std::max(walls_reach, scene_.wall_repulsion.range + 1.0));
+    if (scene_.wall_gap > 0) {
+      read_cell_nodes(link.scene_dir());
+      if (wall_distance_.empty()) wall_distance_ = fluid::WallDistance(geometry_, walls_reach);
+    }
     if (link.restart_directory())
       restore(*link.restart_directory());
     else
@@ -125,6 +130,37 @@ class FluidParticipant {
     track_nodes_in_solid(nodes.origin, p.positions, msg.header.step);
     spread_held(nodes.origin, p.positions, std::move(forces));
     if (nodes.then_step) step(msg);  // streamed steps: the last POSITIONS_FORCES of step n stands in for STEP
+  }
+
+  // The node count of each cell, in wire order, from the reference meshes the coupler attaches
+  // (docs/protocol.md 4.1.2: "element vertex N" in the fixed PLY header).
+  void read_cell_nodes(const fs::path& scene_dir) {
+    for (std::size_t i = 0;; ++i) {
+      const fs::path file = scene_dir / "reference_meshes" / ("cell_" + std::to_string(i) + ".ply");
+      std::ifstream in(file);
+      if (!in) break;
+      std::string line;
+      std::size_t n = 0;
+      while (std::getline(in, line) && line != "end_header")
+        if (line.rfind("element vertex ", 0) == 0) n = std::stoul(line.substr(15));
+      if (n == 0) fail(file.string() + " has no vertices", "let plexus run write the reference meshes");
+      cell_nodes_.push_back(n);
+      cell_nodes_total_ += n;
+    }
+    if (cell_nodes_.empty())
+      fail("[contact] wall_gap is set but the WELCOME carried no reference meshes (reference_meshes/cell_<i>.ply): "
+           "the fluid cannot tell the cells apart",
+           "run with plexus run, whose coupler (protocol 1.3) attaches them, or remove wall_gap");
+  }
+
+  // [contact] wall_gap (contact.hpp, hold_off_walls): no cell comes closer to a wall than the gap.
+  void hold_off_walls(const std::string& origin, std::span<const double> x, std::span<double> u) {
+    if (!(scene_.wall_gap > 0)) return;
+    if (cell_nodes_total_ != x.size() / 3)
+      fail(origin + " sends " + std::to_string(x.size() / 3) + " nodes, but the reference meshes hold " +
+               std::to_string(cell_nodes_total_) + ": [contact] wall_gap needs the nodes of each cell",
+           "run with plexus run, whose coupler attaches each cell's mesh (docs/protocol.md 4.1.2), or remove wall_gap");
+    held_ += fluid::hold_off_walls(wall_distance_, scene_.wall_gap, x, cell_nodes_, u) > 0;
   }
 
   // Spreads membrane forces (lattice units) at x with the cell-wall repulsion there (eq. 15).
@@ -203,13 +239,17 @@ class FluidParticipant {
           fail(bad->message(), bad->fix);
         }
       if (j == 0) {
-        for (auto& [origin, p] : points_) fluid::interpolate_velocities(scene_.kernel, p.positions, *solver_, p.velocities);
+        for (auto& [origin, p] : points_) {
+          fluid::interpolate_velocities(scene_.kernel, p.positions, *solver_, p.velocities);
+          hold_off_walls(origin, p.positions, p.velocities);
+        }
         if (exchange_ == 1) break;
         for (auto& [origin, p] : points_) p.moved = p.positions;
       } else {
         for (auto& [origin, p] : points_) {
           p.step_velocities.resize(p.velocities.size());
           fluid::interpolate_velocities(scene_.kernel, p.moved, *solver_, p.step_velocities);
+          hold_off_walls(origin, p.moved, p.step_velocities);
           for (std::size_t i = 0; i < p.velocities.size(); ++i) p.velocities[i] += p.step_velocities[i];
         }
       }
@@ -380,6 +420,9 @@ class FluidParticipant {
     else
       std::cout << "fluid: membrane nodes in solid cells: at most " << most_in_solid_ << " (step "
                 << most_in_solid_step_ << ")\n";
+    if (scene_.wall_gap > 0)
+      std::cout << "fluid: cells held " << scene_.wall_gap << " dx off the walls (wall_gap) at " << held_
+                << " interpolations\n";
     std::cout << std::flush;
   }
 
@@ -408,6 +451,9 @@ class FluidParticipant {
   std::map<std::string, io::FluidSeriesWriter> writers_;
   std::optional<std::int64_t> restart_step_;  // the checkpoint's step, when restarted
   fluid::WallDistance wall_distance_;         // cell-wall repulsion and walls.csv
+  std::vector<std::size_t> cell_nodes_;       // nodes per cell, wire order ([contact] wall_gap)
+  std::size_t cell_nodes_total_ = 0;
+  std::uint64_t held_ = 0;                    // steps x cells held off a wall (wall_gap), for the log
   std::vector<io::CsvWriter> walls_;          // walls.csv, once the nodes are known
   struct PendingWalls {
     fs::path dir;

@@ -150,6 +150,101 @@ double add_wall_forces(const WallDistance& distance, const WallRepulsion& r, std
   return total;
 }
 
+namespace {
+
+// m = J^-1 (the adjugate over the determinant; zero where J is singular).
+void inverse3(const double J[3][3], double m[3][3]) {
+  const double det = J[0][0] * (J[1][1] * J[2][2] - J[1][2] * J[2][1]) - J[0][1] * (J[1][0] * J[2][2] - J[1][2] * J[2][0]) +
+                     J[0][2] * (J[1][0] * J[2][1] - J[1][1] * J[2][0]);
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) {
+      const int a1 = (b + 1) % 3, a2 = (b + 2) % 3, b1 = (a + 1) % 3, b2 = (a + 2) % 3;
+      m[a][b] = std::abs(det) > 1e-300 ? (J[a1][b1] * J[a2][b2] - J[a1][b2] * J[a2][b1]) / det : 0.0;
+    }
+}
+
+void cross(const double* a, const double* b, double* c) {
+  c[0] = a[1] * b[2] - a[2] * b[1];
+  c[1] = a[2] * b[0] - a[0] * b[2];
+  c[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+}  // namespace
+
+std::size_t hold_off_walls(const WallDistance& distance, double gap, std::span<const double> positions,
+                           std::span<const std::size_t> cell_nodes, std::span<double> velocities) {
+  std::size_t held = 0, first = 0;
+  struct Contact {
+    double n[3], rn[3], Jrn[3], mass, impulse;  // normal, r x n, J^-1 (r x n), 1 / (n.(dV + dW x r) per impulse)
+    std::size_t node;
+  };
+  std::vector<Contact> contacts;
+  for (const std::size_t count : cell_nodes) {
+    const std::size_t begin = first;
+    first += count;
+    contacts.clear();
+    for (std::size_t i = begin; i < first; ++i) {
+      std::array<double, 3> g;
+      if (distance.at(&positions[3 * i], &g) >= gap) continue;
+      const double norm = std::sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
+      if (norm > 1e-12) contacts.push_back({{g[0] / norm, g[1] / norm, g[2] / norm}, {}, {}, 0, 0, i});
+    }
+    if (contacts.empty()) continue;
+    double c[3] = {0, 0, 0}, J[3][3] = {}, Jinv[3][3];
+    for (std::size_t i = begin; i < first; ++i)
+      for (int a = 0; a < 3; ++a) c[a] += positions[3 * i + a] / static_cast<double>(count);
+    for (std::size_t i = begin; i < first; ++i) {
+      const double r[3] = {positions[3 * i] - c[0], positions[3 * i + 1] - c[1], positions[3 * i + 2] - c[2]};
+      const double rr = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) J[a][b] += (a == b ? rr : 0.0) - r[a] * r[b];
+    }
+    inverse3(J, Jinv);
+    for (Contact& k : contacts) {
+      const double* x = &positions[3 * k.node];
+      const double r[3] = {x[0] - c[0], x[1] - c[1], x[2] - c[2]};
+      cross(r, k.n, k.rn);
+      double m = 1.0 / static_cast<double>(count);
+      for (int a = 0; a < 3; ++a) {
+        k.Jrn[a] = Jinv[a][0] * k.rn[0] + Jinv[a][1] * k.rn[1] + Jinv[a][2] * k.rn[2];
+        m += k.rn[a] * k.Jrn[a];
+      }
+      k.mass = 1.0 / m;
+    }
+    // Sequential impulses (projected Gauss-Seidel on the contact impulses, each >= 0; Catto, GDC
+    // 2005): the rigid velocity (V, W) of the least kinetic energy (unit node masses) that leaves no
+    // contact node approaching its wall, n.(u_i + V + W x r_i) >= 0.
+    double V[3] = {0, 0, 0}, W[3] = {0, 0, 0};
+    for (int sweep = 0; sweep < 50; ++sweep) {
+      double change = 0;
+      for (Contact& k : contacts) {
+        const double* u = &velocities[3 * k.node];
+        double approach = 0;  // n.(u + V + W x r) = n.(u + V) + W.(r x n)
+        for (int a = 0; a < 3; ++a) approach += k.n[a] * (u[a] + V[a]) + W[a] * k.rn[a];
+        const double impulse = std::max(k.impulse - approach * k.mass, 0.0), d = impulse - k.impulse;
+        k.impulse = impulse;
+        for (int a = 0; a < 3; ++a) {
+          V[a] += d * k.n[a] / static_cast<double>(count);
+          W[a] += d * k.Jrn[a];
+        }
+        change = std::max(change, std::abs(d));
+      }
+      if (change < 1e-15) break;
+    }
+    bool moved = false;
+    for (const Contact& k : contacts) moved |= k.impulse > 0;
+    if (!moved) continue;
+    held += contacts.size();
+    for (std::size_t i = begin; i < first; ++i) {
+      const double r[3] = {positions[3 * i] - c[0], positions[3 * i + 1] - c[1], positions[3 * i + 2] - c[2]};
+      double wr[3];
+      cross(W, r, wr);
+      for (int a = 0; a < 3; ++a) velocities[3 * i + a] += V[a] + wr[a];
+    }
+  }
+  return held;
+}
+
 std::size_t points_in_solid(const Geometry& g, std::span<const double> positions) {
   std::size_t inside = 0;
   for (std::size_t p = 0; p + 2 < positions.size(); p += 3) {

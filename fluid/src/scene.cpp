@@ -54,9 +54,14 @@ void read_wall_contact(FluidScene& s, ConfigNode& root) {
     s.wall_strength_si = c->quantity_or("wall_strength", dim::force, s.wall_strength_si);
     if (!(s.wall_strength_si >= 0) || !std::isfinite(s.wall_strength_si))
       c->fail("wall_strength", "must be a finite force of at least 0", "give e.g. wall_strength = \"2 pN\"");
+    s.wall_gap_si = c->quantity_or("wall_gap", dim::length, 0.0);
+    if (s.wall_gap_si != 0)
+      c->require_range("wall_gap", s.wall_gap_si, 0.1 * dx, 3 * dx,
+                       "give a gap between 0.1 and 3 lattice spacings, e.g. wall_gap = \"0.5 um\" at dx = 1 um, or 0 (off)");
   }
   if (!on) s.wall_strength_si = 0;
   s.wall_repulsion = {s.units.length(s.wall_range_si), s.units.force(s.wall_strength_si)};
+  s.wall_gap = s.units.length(s.wall_gap_si);
 }
 
 }  // namespace

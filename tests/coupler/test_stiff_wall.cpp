@@ -74,6 +74,70 @@ TEST(StiffCellAtWall, FlowStaysTheFlowWithMeshEdgeNearDx) {
   EXPECT_LT(speed_ratio("stiff-wall-coarse", 2, 0.6), 1.5);
 }
 
+// The seed's cell carried at 600 um/s (10 x the seed's inlet) onto the upstream tip of a pillar,
+// its rim 0.5 um from it at the start, repulsion off: the smallest node-wall distance (walls.csv,
+// each ms for 4 ms). Without a wall gap the flow presses it to 0.27 um (measured); with
+// [contact] wall_gap = "0.5 um" the cell is held as a whole and no node comes closer than the gap
+// but for a drift: a node held at n.u = 0 that slides along the pillar's staircase, where the
+// trilinear distance field's gradient is not that of the path, loses distance to second order in
+// its step (u dt < 1e-3 um); measured 1.4e-3 um over the 4 ms, bound 0.01 um (0.01 dx).
+// Kills (checked): the hold switched off in plexus-fluid (0.27 um).
+TEST(StiffCellAtWall, WallGapHoldsTheCellOffAPillar) {
+  const auto smallest_distance = [](const std::string& name, const std::string& contact) {
+    const fs::path dir = fresh_directory(name);
+    const std::string text = std::string(R"([scene]
+name = "pillar-probe"
+[domain]
+dx = "1 um"
+size = ["40 um", "20 um", "6 um"]
+[geometry]
+shape = "pillars"
+[[geometry.pillars]]
+center = ["26 um", "10 um"]
+radius = "3 um"
+[boundaries]
+x = "inlet-outlet"
+y = "walls"
+z = "walls"
+peak_velocity = "600 um/s"
+[fluid]
+lattice = "D3Q19"
+collision = "TRT"
+density = "1025 kg/m^3"
+viscosity = "1.2 mPa*s"
+tau = 2.0
+[membrane]
+law = "skalak"
+parameters = "seed"
+update = "implicit"
+[[cells]]
+shape = "zebrafish"
+subdivisions = 2
+center = ["17.5 um", "10.3 um", "3 um"]
+[time]
+duration = "4 ms"
+[output]
+interval = "1 ms"
+[contact]
+walls = false
+)") + contact;
+    const fs::path scene = write_scene(dir, text);
+    EXPECT_EQ(run({program("plexus").string(), "run", scene.string(), "--out", (dir / "run").string()}, dir / "run.log",
+                  std::chrono::seconds(300)),
+              0)
+        << read_text(dir / "run.log");
+    const auto rows = read_csv_rows(dir / "run" / "walls.csv");
+    EXPECT_EQ(rows.size(), 5u) << "walls.csv: one row per ms";
+    double smallest = 1e9;
+    for (const auto& r : rows) smallest = std::min(smallest, r.at(1));
+    return smallest * 1e6;
+  };
+  const double free = smallest_distance("pillar-no-gap", ""), held = smallest_distance("pillar-gap", "wall_gap = \"0.5 um\"\n");
+  std::printf("smallest node-pillar distance: %.4f um free, %.4f um with wall_gap = 0.5 um\n", free, held);
+  EXPECT_LT(free, 0.4) << "the scene must press the cell onto the pillar";
+  EXPECT_GT(held, 0.5 - 0.01);
+}
+
 // plexus check names both causes, and is silent for the resolved cell.
 TEST(StiffCellAtWall, CheckWarnsAboutFineMeshAndWallGap) {
   const fs::path dir = fresh_directory("stiff-wall-check");

@@ -146,6 +146,80 @@ TEST(WallRepulsion, IsTheGradientOfItsEnergy) {
   }
 }
 
+// A cell of 60 points on an ellipsoid (semi-axes 3, 2, 1.2) around c, tilted in x-z by `tilt`.
+std::vector<double> ellipsoid_cell(const std::array<double, 3>& c, double tilt, std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<double> X;
+  for (int i = 0; i < 60; ++i) {
+    const double t = 2 * M_PI * i / 60.0, p = std::acos(u(rng));
+    const double x = 3 * std::sin(p) * std::cos(t), y = 2 * std::sin(p) * std::sin(t), z = 1.2 * std::cos(p);
+    X.insert(X.end(), {c[0] + x * std::cos(tilt) - z * std::sin(tilt), c[1] + y, c[2] + x * std::sin(tilt) + z * std::cos(tilt)});
+  }
+  return X;
+}
+
+// (du_i - du_j) . (x_i - x_j) = 0 for every pair: du is the field of a rigid motion.
+double largest_strain_rate(const std::vector<double>& X, const std::vector<double>& du) {
+  double worst = 0;
+  for (std::size_t i = 1; i < X.size() / 3; ++i)
+    for (std::size_t j = 0; j < i; ++j) {
+      double dot = 0;
+      for (int k = 0; k < 3; ++k) dot += (du[3 * i + k] - du[3 * j + k]) * (X[3 * i + k] - X[3 * j + k]);
+      worst = std::max(worst, std::abs(dot));
+    }
+  return worst;
+}
+
+// A tilted cell carried into the lower plate (uniform velocity towards it, plus non-rigid noise as
+// a flow field has): afterwards no node within the gap approaches the wall, the change is a rigid
+// motion of the whole cell, it turns the cell about its contact (the far end still sinks), and it
+// costs no more kinetic energy than the smallest translation that would do. A second cell far from
+// the wall and a third receding from it are left alone.
+// Kills (checked): the change added to the contact nodes only (not rigid); impulses allowed to be
+// negative (contact nodes left approaching); the rotation dropped (contact nodes left approaching,
+// and the far end no longer sinks).
+TEST(HoldOffWalls, StopsTheApproachByARigidMotionOfTheCell) {
+  const Geometry g = plates(16);
+  const WallDistance d(g, 4.0);
+  const double gap = 0.5;
+  std::mt19937 rng(11);
+  std::normal_distribution<double> noise(0.0, 1e-5);
+  std::vector<double> X = ellipsoid_cell({6, 5, 1.0}, 0.15, rng);  // lowest end within the gap
+  const std::vector<double> far = ellipsoid_cell({6, 5, 7.5}, 0.0, rng), receding = ellipsoid_cell({8, 9, 1.0}, 0.15, rng);
+  X.insert(X.end(), far.begin(), far.end());
+  X.insert(X.end(), receding.begin(), receding.end());
+  std::vector<double> u(X.size());
+  for (std::size_t i = 0; i < X.size() / 3; ++i) {
+    const double w = i < 120 ? -1e-3 : 1e-3;  // cells 0 and 1 sink, cell 2 rises
+    u[3 * i] = 2e-3 + noise(rng);
+    u[3 * i + 1] = noise(rng);
+    u[3 * i + 2] = w + noise(rng);
+  }
+  const std::vector<double> before = u;
+  const std::size_t cells[3] = {60, 60, 60};
+  const std::size_t held = hold_off_walls(d, gap, X, cells, u);
+  ASSERT_GT(held, 0u);
+  std::vector<double> du(180);
+  double energy = 0, far_end = 1e9;
+  std::size_t far_node = 0;
+  for (std::size_t i = 0; i < 60; ++i) {
+    for (int k = 0; k < 3; ++k) du[3 * i + k] = u[3 * i + k] - before[3 * i + k];
+    energy += du[3 * i] * du[3 * i] + du[3 * i + 1] * du[3 * i + 1] + du[3 * i + 2] * du[3 * i + 2];
+    if (-X[3 * i] < far_end) far_end = -X[3 * i], far_node = i;  // the +x end, away from the contact
+    if (d.at(&X[3 * i]) < gap) {
+      EXPECT_GE(u[3 * i + 2], -1e-12) << "contact node " << i << " still approaches";
+    }
+  }
+  EXPECT_LT(largest_strain_rate(std::vector<double>(X.begin(), X.begin() + 180), du), 1e-12);
+  EXPECT_LT(u[3 * far_node + 2], 0.0) << "the cell pivots on its contact: its other end still sinks";
+  // The smallest translation along the wall normal that stops every contact node.
+  double lift = 0;
+  for (std::size_t i = 0; i < 60; ++i)
+    if (d.at(&X[3 * i]) < gap) lift = std::max(lift, -before[3 * i + 2]);
+  EXPECT_LE(energy, 60 * lift * lift * (1 + 1e-9));
+  for (std::size_t i = 180; i < X.size(); ++i) EXPECT_EQ(u[i], before[i]) << "cells 1 and 2 need no hold";
+}
+
 // A point is in a solid when its nearest cell centre is solid or beyond a wall face.
 // Kills: rounding by truncation instead of to the nearest cell; wall faces not counted.
 TEST(PointsInSolid, CountsNodesInPillarsAndBeyondWalls) {

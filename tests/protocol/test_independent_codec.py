@@ -48,7 +48,7 @@ class GoldenRoundTrip(unittest.TestCase):
                 self.assertEqual(im.write_golden(frames), raw)
                 msg = im.decode(frames)
                 self.assertEqual(msg.type, EXPECTED_TYPES[name])
-                self.assertEqual((msg.major, msg.minor, msg.flags), (1, 2, 0))
+                self.assertEqual((msg.major, msg.minor, msg.flags), (1, 3, 0))
                 self.assertEqual(msg.session, 0 if name == "hello" else S)
                 self.assertEqual(im.encode(msg), [bytes(f) for f in frames])
 

@@ -46,7 +46,7 @@ for name in names:
 
 hello = pp.decode(frames_of("hello"))
 check(hello.session == 0 and hello.sequence == 0, "hello: session 0, sequence 0")
-check(hello.map == {"role": "membrane/0", "protocol_major": 1, "protocol_minor": 2,
+check(hello.map == {"role": "membrane/0", "protocol_major": 1, "protocol_minor": 3,
                     "software_version": "plexus 0.1.0", "capabilities": "checkpoint\noutput\nstreamed_steps"},
       f"hello map {hello.map}")
 check(container(pp.encode(pp.hello("membrane/0", "plexus 0.1.0", ["checkpoint", "output", pp.STREAMED_STEPS]))) ==
@@ -59,7 +59,7 @@ check(welcome.map["streamed_steps"] is True, "welcome confirms streamed steps")
 check(bytes(welcome.field("geometry").data.ravel()) == b"\x00\x01\xff\x7f", "welcome geometry attachment")
 mesh = bytes(welcome.field("reference_meshes/cell_0.ply").data.ravel()).decode()
 check(mesh.startswith("ply\nformat ascii 1.0\n") and mesh.endswith("3 1 2 3\n"), "welcome reference mesh attachment")
-check(pp.decode(frames_of("step")).minor == pp.VERSION_MINOR == 2, "the golden files are of protocol 1.2")
+check(pp.decode(frames_of("step")).minor == pp.VERSION_MINOR == 3, "the golden files are of protocol 1.3")
 # The spring membrane's reader of reference meshes (docs/protocol.md 4.1.2) on the golden tetrahedron.
 import spring_membrane as sm  # noqa: E402
 x, t = sm.read_reference_mesh(mesh.encode(), "reference_meshes/cell_0.ply")

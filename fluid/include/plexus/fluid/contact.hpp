@@ -57,6 +57,17 @@ struct WallRepulsion {
 double add_wall_forces(const WallDistance& distance, const WallRepulsion& repulsion, std::span<const double> positions,
                        std::span<double> forces);
 
+// Contact of a stiff cell with a wall as a kinematic constraint (docs/validation.md, "Contact of a
+// stiff cell"): the lubrication layer between a cell and a wall is thinner than the grid, so the
+// lattice cannot stop the cell; this does. Each cell (cell_nodes[c] consecutive points) whose nodes
+// lie closer than `gap` to a wall gets the rigid-body velocity V + W x (x - centroid) of least
+// kinetic energy, added to all its nodes' velocities, that leaves none of those nodes approaching
+// its wall: the cell slides and turns about its contacts but is not pushed, and no force enters
+// the fluid (a rigid motion strains no membrane). Returns the number of contact nodes of the cells
+// that were held.
+std::size_t hold_off_walls(const WallDistance& distance, double gap, std::span<const double> positions,
+                           std::span<const std::size_t> cell_nodes, std::span<double> velocities);
+
 // How many points lie in a solid: their nearest cell centre is a solid cell, or lies beyond a
 // wall face of the box.
 std::size_t points_in_solid(const Geometry& geometry, std::span<const double> positions);

@@ -21,6 +21,8 @@
 //                 spin_up_tau = 0.6 (the charging phase's tau; default fast_spin_up_tau)
 //   [contact]     walls = true (cell-wall repulsion, contact.hpp); wall_range = "1 um" (default dx);
 //                 wall_strength = "2 pN" (default 6 pi mu dx U, U the inlet peak or wall velocity);
+//                 wall_gap = "0.5 um" (default 0, off: no cell comes closer to a wall, contact.hpp
+//                 hold_off_walls);
 //                 the cell_* keys of this section belong to the membrane (membrane/scene.hpp)
 #pragma once
 #include <array>
@@ -74,6 +76,8 @@ struct FluidScene {
   WallRepulsion wall_repulsion;
   double wall_range_si = 0, wall_strength_si = 0;
   bool wall_defaults = true;
+  double wall_gap_si = 0;  // [contact] wall_gap (m), 0 when off; wall_gap in lattice units
+  double wall_gap = 0;
   std::optional<bool> spin_up;  // not given: the launcher decides (inlet and cells)
   std::optional<double> spin_up_tau;  // not given: fast_spin_up_tau of the geometry
   int ranks = 1;  // [fluid] ranks: MPI ranks of plexus-fluid (plexus run --fluid-ranks overrides)

@@ -19,7 +19,7 @@
 namespace plexus::protocol {
 
 inline constexpr std::uint16_t version_major = 1;  // a different major is refused
-inline constexpr std::uint16_t version_minor = 2;  // any minor of the same major is accepted
+inline constexpr std::uint16_t version_minor = 3;  // any minor of the same major is accepted
 
 // Message types (docs/protocol.md §4). Codes are part of the wire format: never renumber.
 enum class MessageType : std::uint16_t {
