@@ -10,10 +10,13 @@ plexus_test(test_coupled SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_coupled.cpp
             LIBS plexus_coupled_test_support LABEL integration TIMEOUT 120)
 add_dependencies(test_coupled ${PLEXUS_COUPLED_PROGRAMS})
 
-# Needs root and iproute2 (skips with the reason otherwise).
+# Needs root and iproute2 (skips with the reason otherwise); with PLEXUS_MPI also the fluid on 2 ranks in 2 namespaces.
 plexus_test(test_netns SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_netns.cpp
             LIBS plexus_coupled_test_support LABEL integration TIMEOUT 120)
 add_dependencies(test_netns ${PLEXUS_COUPLED_PROGRAMS})
+if(PLEXUS_MPI)  # the fluid as 2 MPI ranks on two of the nodes
+  target_compile_definitions(test_netns PRIVATE PLEXUS_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+endif()
 
 # A capsule pressed onto a pillar between close walls, with and without cell-wall repulsion.
 plexus_test(test_contact_coupled SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_contact.cpp
