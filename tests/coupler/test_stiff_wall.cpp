@@ -138,6 +138,32 @@ walls = false
   EXPECT_GT(held, 0.5 - 0.01);
 }
 
+// wall_gap needs the cells' reference meshes in the fluid's WELCOME (docs/protocol.md 4.1.2, 1.3):
+// a coupler started by hand on a run directory without them (no `plexus meshes`) gets an ERROR from
+// the fluid naming the cause and both fixes, and every process exits non-zero.
+// Kills (checked): the fluid not reading the meshes at the handshake (it fails only at the first step,
+// with a node count that names neither fix).
+TEST(StiffCellAtWall, WallGapWithoutReferenceMeshesIsRefused) {
+  const fs::path dir = fresh_directory("wall-gap-no-meshes");
+  std::string text = scene_text(2, 1.0, "0.05 ms");
+  text += "[contact]\nwall_gap = \"0.5 um\"\n";
+  const fs::path scene = write_scene(dir, text);
+  const std::string endpoint = "ipc://" + (dir / "coupler.sock").string();
+  Child coupler({program("plexus-coupler").string(), "--scene", scene.string(), "--out", (dir / "run").string(),
+                 "--endpoint", endpoint},
+                dir / "coupler.log");
+  Child fluid({program("plexus-fluid").string(), "--connect", endpoint}, dir / "fluid.log");
+  Child membrane({program("plexus-membrane").string(), "--connect", endpoint, "--connect-timeout", "5"},
+                 dir / "membrane.log");
+  EXPECT_NE(fluid.wait(std::chrono::seconds(60)), 0) << read_text(dir / "fluid.log");
+  EXPECT_NE(coupler.wait(std::chrono::seconds(30)), 0) << read_text(dir / "coupler.log");
+  EXPECT_NE(membrane.wait(std::chrono::seconds(30)), 0) << read_text(dir / "membrane.log");
+  const std::string log = read_text(dir / "fluid.log");
+  EXPECT_NE(log.find("carried no reference meshes"), std::string::npos) << log;
+  EXPECT_NE(log.find("run with plexus run"), std::string::npos) << log;
+  EXPECT_NE(log.find("or remove wall_gap"), std::string::npos) << log;
+}
+
 // plexus check names both causes, and is silent for the resolved cell.
 TEST(StiffCellAtWall, CheckWarnsAboutFineMeshAndWallGap) {
   const fs::path dir = fresh_directory("stiff-wall-check");
