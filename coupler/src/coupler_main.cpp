@@ -114,7 +114,7 @@ int main(int argc, char** argv) {
         p.attachments.push_back(protocol::Field::borrow_bytes(file, std::as_bytes(std::span<const char>(b.data(), b.size()))));
       }
       // The cells' reference meshes (docs/protocol.md 4.1.2), written by plexus run; the fluid gets
-      // them too (1.3), for the rigid wall contact of [contact] wall_force = "rigid".
+      // them too (1.3), so that it can tell the cells apart ([contact] wall_gap).
       if (part == "membrane" || (part == "fluid" && scene.has_cells)) {
         const auto meshes = coupler::reference_mesh_files(doc.root, settings.run_directory);
         for (const auto& name : meshes) {

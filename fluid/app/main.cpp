@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <limits>
@@ -142,8 +143,8 @@ class FluidParticipant {
       std::string line;
       std::size_t n = 0;
       while (std::getline(in, line) && line != "end_header")
-        if (line.rfind("element vertex ", 0) == 0) n = std::stoul(line.substr(15));
-      if (n == 0) fail(file.string() + " has no vertices", "let plexus run write the reference meshes");
+        if (line.rfind("element vertex ", 0) == 0) n = std::strtoul(line.c_str() + 15, nullptr, 10);
+      if (n == 0) fail(file.string() + " has no 'element vertex N' line with N > 0", "let plexus run write the reference meshes");
       cell_nodes_.push_back(n);
       cell_nodes_total_ += n;
     }
@@ -453,7 +454,7 @@ class FluidParticipant {
   fluid::WallDistance wall_distance_;         // cell-wall repulsion and walls.csv
   std::vector<std::size_t> cell_nodes_;       // nodes per cell, wire order ([contact] wall_gap)
   std::size_t cell_nodes_total_ = 0;
-  std::uint64_t held_ = 0;                    // steps x cells held off a wall (wall_gap), for the log
+  std::uint64_t held_ = 0;                    // interpolations at which a cell was held (wall_gap), for the log
   std::vector<io::CsvWriter> walls_;          // walls.csv, once the nodes are known
   struct PendingWalls {
     fs::path dir;
