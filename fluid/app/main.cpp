@@ -48,6 +48,7 @@ struct Points {
   // With an exchange interval k > 1 (docs/protocol.md 4.2.2): the membrane forces held over the k
   // steps, and the nodes as the fluid moves them within the exchange.
   std::vector<double> forces, moved, step_velocities;
+  std::vector<double> hold_forces;  // [contact] wall_gap: the direct forcing of a held cell, next spread
 };
 
 class FluidParticipant {
@@ -161,12 +162,29 @@ class FluidParticipant {
       fail(origin + " sends " + std::to_string(x.size() / 3) + " nodes, but the reference meshes hold " +
                std::to_string(cell_nodes_total_) + ": [contact] wall_gap needs the nodes of each cell",
            "run with plexus run, whose coupler attaches each cell's mesh (docs/protocol.md 4.1.2), or remove wall_gap");
-    held_ += fluid::hold_off_walls(wall_distance_, scene_.wall_gap, x, cell_nodes_, u) > 0;
+    Points& p = points_[origin];
+    const std::vector<double> before(u.begin(), u.end());
+    const bool held = fluid::hold_off_walls(wall_distance_, scene_.wall_gap, x, cell_nodes_, u) > 0;
+    held_ += held;
+    if (!held) return;
+    // Direct forcing (Uhlmann, J. Comput. Phys. 209 (2005) 448): the fluid at the nodes is given the
+    // held cell's change of velocity du at the next spread, f_i = du_i / g_i (the one-step response
+    // g_i of a field smooth over the cell, contact.hpp gram_row_sums), so that the fluid inside a
+    // held cell stops with it: without it the fluid flows on through the held membrane
+    // (docs/validation.md, "Contact of a stiff cell").
+    const std::vector<double> g = fluid::gram_row_sums(scene_.kernel, x, cell_nodes_);
+    p.hold_forces.assign(u.size(), 0.0);
+    for (std::size_t i = 0; i < u.size(); ++i)
+      if (g[i / 3] > 0) p.hold_forces[i] = (u[i] - before[i]) / g[i / 3];
   }
 
   // Spreads membrane forces (lattice units) at x with the cell-wall repulsion there (eq. 15).
   void spread_held(const std::string& origin, std::span<const double> x, std::vector<double> forces) {
     fluid::add_wall_forces(wall_distance_, scene_.wall_repulsion, x, forces);
+    if (auto& h = points_[origin].hold_forces; h.size() == forces.size()) {
+      for (std::size_t i = 0; i < h.size(); ++i) forces[i] += h[i];
+      h.clear();
+    }
     if (team_.spread(scene_.kernel, x, forces, *solver_) > 0)
       fail("a membrane node of " + origin + " left the fluid (its whole IBM stencil is solid or outside)",
            "place the cells further from walls and pillars, or refine domain.dx");

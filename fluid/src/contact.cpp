@@ -245,6 +245,50 @@ std::size_t hold_off_walls(const WallDistance& distance, double gap, std::span<c
   return held;
 }
 
+std::vector<double> gram_row_sums(DeltaKernel kernel, std::span<const double> positions,
+                                  std::span<const std::size_t> cell_nodes) {
+  const int width = stencil_width(kernel);
+  const double s = half_width(kernel);
+  std::vector<double> sums(positions.size() / 3, 0.0);
+  std::size_t first = 0;
+  std::vector<double> density;
+  for (const std::size_t count : cell_nodes) {
+    const std::span<const double> x = positions.subspan(3 * first, 3 * count);
+    int lo[3], n[3];
+    for (int a = 0; a < 3; ++a) {
+      double m = 1e300, M = -1e300;
+      for (std::size_t i = 0; i < count; ++i) m = std::min(m, x[3 * i + a]), M = std::max(M, x[3 * i + a]);
+      lo[a] = static_cast<int>(std::floor(m - s)) + 1;
+      n[a] = static_cast<int>(std::floor(M - s)) + width - lo[a] + 1;
+    }
+    density.assign(static_cast<std::size_t>(n[0]) * n[1] * n[2], 0.0);
+    // pass 0: density(x) = sum_j D(x - X_j); pass 1: g_i = sum_x D(x - X_i) density(x)
+    for (int pass = 0; pass < 2; ++pass)
+      for (std::size_t i = 0; i < count; ++i) {
+        int base[3];
+        double w[3][8];
+        for (int a = 0; a < 3; ++a) {
+          base[a] = static_cast<int>(std::floor(x[3 * i + a] - s)) + 1;
+          for (int m = 0; m < width; ++m) w[a][m] = delta_1d(kernel, x[3 * i + a] - (base[a] + m));
+        }
+        double g = 0;
+        for (int c = 0; c < width; ++c)
+          for (int b = 0; b < width; ++b)
+            for (int a = 0; a < width; ++a) {
+              const std::size_t cell = (base[0] + a - lo[0]) + n[0] * ((base[1] + b - lo[1]) + n[1] * (std::size_t)(base[2] + c - lo[2]));
+              const double weight = w[0][a] * w[1][b] * w[2][c];
+              if (pass == 0)
+                density[cell] += weight;
+              else
+                g += weight * density[cell];
+            }
+        if (pass == 1) sums[first + i] = g;
+      }
+    first += count;
+  }
+  return sums;
+}
+
 std::size_t points_in_solid(const Geometry& g, std::span<const double> positions) {
   std::size_t inside = 0;
   for (std::size_t p = 0; p + 2 < positions.size(); p += 3) {

@@ -80,9 +80,15 @@ TEST(StiffCellAtWall, FlowStaysTheFlowWithMeshEdgeNearDx) {
 // [contact] wall_gap = "0.5 um" the cell is held as a whole and no node comes closer than the gap
 // but for a drift: a node held at n.u = 0 that slides along the pillar's staircase, where the
 // trilinear distance field's gradient is not that of the path, loses distance to second order in
-// its step (u dt < 1e-3 um); measured 1.4e-3 um over the 4 ms, bound 0.01 um (0.01 dx).
-// Kills (checked): the hold switched off in plexus-fluid (0.27 um).
+// its step (u dt < 1e-3 um); measured 1e-4 um over the 4 ms (1.4e-3 without the direct forcing),
+// bound 0.01 um (0.01 dx). The direct forcing of the held cell (its fluid stopped with it) lowers the
+// jet between the cell and the pillar: the largest speed in the fluid at 4 ms is 0.78 of the free
+// run's (4 990 um/s; the flow's own 915), 0.92 with the hold alone; bound 0.85, between the two.
+// Kills (checked): the hold switched off in plexus-fluid (0.27 um); the direct forcing dropped (0.92).
 TEST(StiffCellAtWall, WallGapHoldsTheCellOffAPillar) {
+  struct Result {
+    double distance_um, speed;
+  };
   const auto smallest_distance = [](const std::string& name, const std::string& contact) {
     const fs::path dir = fresh_directory(name);
     const std::string text = std::string(R"([scene]
@@ -118,6 +124,7 @@ center = ["17.5 um", "10.3 um", "3 um"]
 duration = "4 ms"
 [output]
 interval = "1 ms"
+fluid = ["velocity"]
 [contact]
 walls = false
 )") + contact;
@@ -130,12 +137,19 @@ walls = false
     EXPECT_EQ(rows.size(), 5u) << "walls.csv: one row per ms";
     double smallest = 1e9;
     for (const auto& r : rows) smallest = std::min(smallest, r.at(1));
-    return smallest * 1e6;
+    std::vector<fs::path> frames;
+    for (const auto& e : fs::directory_iterator(dir / "run"))
+      if (e.path().filename().string().rfind("fluid_", 0) == 0 && e.path().extension() == ".h5") frames.push_back(e.path());
+    std::sort(frames.begin(), frames.end());
+    return Result{smallest * 1e6, frames.empty() ? 0.0 : max_speed(frames.back())};
   };
-  const double free = smallest_distance("pillar-no-gap", ""), held = smallest_distance("pillar-gap", "wall_gap = \"0.5 um\"\n");
-  std::printf("smallest node-pillar distance: %.4f um free, %.4f um with wall_gap = 0.5 um\n", free, held);
-  EXPECT_LT(free, 0.4) << "the scene must press the cell onto the pillar";
-  EXPECT_GT(held, 0.5 - 0.01);
+  const Result free = smallest_distance("pillar-no-gap", ""), held = smallest_distance("pillar-gap", "wall_gap = \"0.5 um\"\n");
+  std::printf("smallest node-pillar distance: %.4f um free, %.4f um with wall_gap = 0.5 um; largest speed at 4 ms "
+              "%.0f and %.0f um/s\n",
+              free.distance_um, held.distance_um, free.speed * 1e6, held.speed * 1e6);
+  EXPECT_LT(free.distance_um, 0.4) << "the scene must press the cell onto the pillar";
+  EXPECT_GT(held.distance_um, 0.5 - 0.01);
+  EXPECT_LT(held.speed, 0.85 * free.speed);
 }
 
 // wall_gap needs the cells' reference meshes in the fluid's WELCOME (docs/protocol.md 4.1.2, 1.3):

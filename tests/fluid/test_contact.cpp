@@ -220,6 +220,23 @@ TEST(HoldOffWalls, StopsTheApproachByARigidMotionOfTheCell) {
   for (std::size_t i = 180; i < X.size(); ++i) EXPECT_EQ(u[i], before[i]) << "cells 1 and 2 need no hold";
 }
 
+// The one-step response of a smooth force field (the direct forcing of a held cell): a lone node
+// has g = (sum_r phi(r)^2)^3 = (3/8)^3 at any offset (both 4-point kernels); a node inside a square
+// sheet of nodes 1 dx apart has g = 3/8 (in the sheet the kernels add up to one, across it
+// sum phi^2 = 3/8); two cells are summed apart.
+// Kills (checked): the density taken over all cells together (the lone node sees the sheet).
+TEST(GramRowSums, LoneNodeAndSheetOfNodes) {
+  for (plexus::DeltaKernel k : {plexus::DeltaKernel::Cosine4, plexus::DeltaKernel::Peskin4}) {
+    std::vector<double> X{3.3, 4.71, 2.05};  // cell 0: a lone node, next to cell 1
+    for (int j = 0; j < 9; ++j)
+      for (int i = 0; i < 9; ++i) X.insert(X.end(), {1.25 + i, 2.6 + j, 4.4});  // cell 1: a sheet
+    const std::size_t cells[2] = {1, 81};
+    const std::vector<double> g = gram_row_sums(k, X, cells);
+    EXPECT_NEAR(g[0], 0.375 * 0.375 * 0.375, 1e-12);
+    EXPECT_NEAR(g[1 + 4 + 9 * 4], 0.375, 1e-12) << "the sheet's middle node";
+  }
+}
+
 // A point is in a solid when its nearest cell centre is solid or beyond a wall face.
 // Kills: rounding by truncation instead of to the nearest cell; wall faces not counted.
 TEST(PointsInSolid, CountsNodesInPillarsAndBeyondWalls) {

@@ -12,6 +12,7 @@
 #include <span>
 #include <vector>
 
+#include "plexus/common/delta_kernel.hpp"
 #include "plexus/fluid/geometry.hpp"
 
 namespace plexus::fluid {
@@ -62,11 +63,17 @@ double add_wall_forces(const WallDistance& distance, const WallRepulsion& repuls
 // lattice cannot stop the cell; this does. Each cell (cell_nodes[c] consecutive points) whose nodes
 // lie closer than `gap` to a wall gets the rigid-body velocity V + W x (x - centroid) of least
 // kinetic energy, added to all its nodes' velocities, that leaves none of those nodes approaching
-// its wall: the cell slides and turns about its contacts but is not pushed, and no force enters
-// the fluid (a rigid motion strains no membrane). Returns the number of contact nodes of the cells
-// that were held.
+// its wall: the cell slides and turns about its contacts but is not pushed (a rigid motion strains
+// no membrane). plexus-fluid then stops the fluid inside a held cell with it by direct forcing
+// (gram_row_sums). Returns the number of contact nodes of the cells that were held.
 std::size_t hold_off_walls(const WallDistance& distance, double gap, std::span<const double> positions,
                            std::span<const std::size_t> cell_nodes, std::span<double> velocities);
+
+// Row sums g_i = sum_j G_ij of the Gram matrix of the kernels of each cell's nodes (membrane/
+// mobility.hpp: a force field f smooth over the cell changes the node velocities by about g_i f_i
+// within one step, lattice units, rho = 1).
+std::vector<double> gram_row_sums(DeltaKernel kernel, std::span<const double> positions,
+                                  std::span<const std::size_t> cell_nodes);
 
 // How many points lie in a solid: their nearest cell centre is a solid cell, or lies beyond a
 // wall face of the box.
