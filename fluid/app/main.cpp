@@ -379,6 +379,10 @@ class FluidParticipant {
     team_.gather_all();  // on several ranks: every cell's state here (the other slots are rewritten before a step reads them)
     const auto f = solver_->populations();
     w.write("populations", f, {f.size()});
+    // The direct forcing a held cell still owes the fluid ([contact] wall_gap), for a restart bit
+    // for bit the uninterrupted run.
+    for (const auto& [origin, p] : points_)
+      if (!p.hold_forces.empty()) w.write(hold_forces_name(origin), p.hold_forces, {p.hold_forces.size()});
     w.set_attribute("steps_done", static_cast<std::int64_t>(solver_->steps_done()));
     w.set_attribute("step", static_cast<std::int64_t>(msg.header.step));
     w.commit();
@@ -415,6 +419,9 @@ class FluidParticipant {
     refuse_non_finite(dir / "fluid.h5", f);
     solver_->restore(f, r.int64_attribute("steps_done"));
     restart_step_ = r.int64_attribute("step");
+    // A cell held at the checkpoint (one membrane role: the coupler plans membrane/0 alone).
+    if (scene_.wall_gap > 0 && r.contains(hold_forces_name("membrane/0")))
+      points_["membrane/0"].hold_forces = r.read_float64(hold_forces_name("membrane/0"), {3 * cell_nodes_total_});
   }
 
   // Membrane nodes whose nearest lattice cell is solid (contact.hpp), checked at every step: the
@@ -451,6 +458,11 @@ class FluidParticipant {
       fail(file.string() + ": populations[" + std::to_string(bad->index) + "] = " + std::to_string(bad->value) +
                " (not finite: the run had diverged, or the file was damaged)",
            "restart from an earlier checkpoint");
+  }
+
+  static std::string hold_forces_name(std::string origin) {
+    std::replace(origin.begin(), origin.end(), '/', '_');
+    return "hold_forces_" + origin;
   }
 
   // The coupling step: the fluid's dt times the exchange interval granted in WELCOME.

@@ -63,35 +63,11 @@ double speed_ratio(const std::string& name, int subdivisions, double gap_um) {
   return after / before;
 }
 
-}  // namespace
-
-// Mesh edge ~1 dx (162 nodes), rim 0.6 dx from the wall: the fastest fluid stays within the cell's
-// blockage of the channel (the cell fills 12 % of its cross-section; without the wall the largest
-// speed rises from 61 to 75-82 um/s, measured): bound 1.5 times the developed flow's maximum.
-// Measured 1.29 (78.6 um/s). Kills the mesh at 642 nodes (edge 0.5 dx): watched, subdivisions = 3 at
-// this gap gives 170 um/s (2.8 times; 5 to 15 times at 0.5-0.3 dx over 0.25-2 ms, validation.md).
-TEST(StiffCellAtWall, FlowStaysTheFlowWithMeshEdgeNearDx) {
-  EXPECT_LT(speed_ratio("stiff-wall-coarse", 2, 0.6), 1.5);
-}
-
-// The seed's cell carried at 600 um/s (10 x the seed's inlet) onto the upstream tip of a pillar,
-// its rim 0.5 um from it at the start, repulsion off: the smallest node-wall distance (walls.csv,
-// each ms for 4 ms). Without a wall gap the flow presses it to 0.27 um (measured); with
-// [contact] wall_gap = "0.5 um" the cell is held as a whole and no node comes closer than the gap
-// but for a drift: a node held at n.u = 0 that slides along the pillar's staircase, where the
-// trilinear distance field's gradient is not that of the path, loses distance to second order in
-// its step (u dt < 1e-3 um); measured 1e-4 um over the 4 ms (1.4e-3 without the direct forcing),
-// bound 0.01 um (0.01 dx). The direct forcing of the held cell (its fluid stopped with it) lowers the
-// jet between the cell and the pillar: the largest speed in the fluid at 4 ms is 0.78 of the free
-// run's (4 990 um/s; the flow's own 915), 0.92 with the hold alone; bound 0.85, between the two.
-// Kills (checked): the hold switched off in plexus-fluid (0.27 um); the direct forcing dropped (0.92).
-TEST(StiffCellAtWall, WallGapHoldsTheCellOffAPillar) {
-  struct Result {
-    double distance_um, speed;
-  };
-  const auto smallest_distance = [](const std::string& name, const std::string& contact) {
-    const fs::path dir = fresh_directory(name);
-    const std::string text = std::string(R"([scene]
+// The seed's cell (162 nodes, implicit update) carried at 600 um/s (10 x the seed's inlet) onto the
+// upstream tip of a pillar, its rim 0.5 um from it; repulsion off. `time_and_output` and `contact`
+// complete the scene.
+std::string pillar_probe(const std::string& time_and_output, const std::string& contact) {
+  return std::string(R"([scene]
 name = "pillar-probe"
 [domain]
 dx = "1 um"
@@ -120,14 +96,38 @@ update = "implicit"
 shape = "zebrafish"
 subdivisions = 2
 center = ["17.5 um", "10.3 um", "3 um"]
-[time]
-duration = "4 ms"
-[output]
-interval = "1 ms"
-fluid = ["velocity"]
-[contact]
-walls = false
-)") + contact;
+)") + time_and_output + "[contact]\nwalls = false\n" + contact;
+}
+
+}  // namespace
+
+// Mesh edge ~1 dx (162 nodes), rim 0.6 dx from the wall: the fastest fluid stays within the cell's
+// blockage of the channel (the cell fills 12 % of its cross-section; without the wall the largest
+// speed rises from 61 to 75-82 um/s, measured): bound 1.5 times the developed flow's maximum.
+// Measured 1.29 (78.6 um/s). Kills the mesh at 642 nodes (edge 0.5 dx): watched, subdivisions = 3 at
+// this gap gives 170 um/s (2.8 times; 5 to 15 times at 0.5-0.3 dx over 0.25-2 ms, validation.md).
+TEST(StiffCellAtWall, FlowStaysTheFlowWithMeshEdgeNearDx) {
+  EXPECT_LT(speed_ratio("stiff-wall-coarse", 2, 0.6), 1.5);
+}
+
+// The seed's cell carried at 600 um/s (10 x the seed's inlet) onto the upstream tip of a pillar,
+// its rim 0.5 um from it at the start, repulsion off: the smallest node-wall distance (walls.csv,
+// each ms for 4 ms). Without a wall gap the flow presses it to 0.27 um (measured); with
+// [contact] wall_gap = "0.5 um" the cell is held as a whole and no node comes closer than the gap
+// but for a drift: a node held at n.u = 0 that slides along the pillar's staircase, where the
+// trilinear distance field's gradient is not that of the path, loses distance to second order in
+// its step (u dt < 1e-3 um); measured 1e-4 um over the 4 ms (1.4e-3 without the direct forcing),
+// bound 0.01 um (0.01 dx). The direct forcing of the held cell (its fluid stopped with it) lowers the
+// jet between the cell and the pillar: the largest speed in the fluid at 4 ms is 0.78 of the free
+// run's (4 990 um/s; the flow's own 915), 0.92 with the hold alone; bound 0.85, between the two.
+// Kills (checked): the hold switched off in plexus-fluid (0.27 um); the direct forcing dropped (0.92).
+TEST(StiffCellAtWall, WallGapHoldsTheCellOffAPillar) {
+  struct Result {
+    double distance_um, speed;
+  };
+  const auto smallest_distance = [](const std::string& name, const std::string& contact) {
+    const fs::path dir = fresh_directory(name);
+    const std::string text = pillar_probe("[time]\nduration = \"4 ms\"\n[output]\ninterval = \"1 ms\"\nfluid = [\"velocity\"]\n", contact);
     const fs::path scene = write_scene(dir, text);
     EXPECT_EQ(run({program("plexus").string(), "run", scene.string(), "--out", (dir / "run").string()}, dir / "run.log",
                   std::chrono::seconds(300)),
@@ -150,6 +150,39 @@ walls = false
   EXPECT_LT(free.distance_um, 0.4) << "the scene must press the cell onto the pillar";
   EXPECT_GT(held.distance_um, 0.5 - 0.01);
   EXPECT_LT(held.speed, 0.85 * free.speed);
+}
+
+// A restart from a checkpoint taken while the cell is held on the pillar (from its first step)
+// reproduces the uninterrupted run's cell and fluid to the bit: the direct forcing the held cell
+// still owes the fluid is in fluid.h5. Kills (checked): hold_forces left out of the checkpoint.
+TEST(StiffCellAtWall, RestartOfAHeldCellIsBitIdentical) {
+  const fs::path dir = fresh_directory("held-restart");
+  const fs::path scene = write_scene(
+      dir, pillar_probe("[time]\nsteps = 400\n[output]\nevery = 200\nfluid = [\"velocity\"]\ncells = true\n"
+                        "[checkpoint]\nevery = 200\n",
+                        "wall_gap = \"0.5 um\"\n"));
+  const fs::path whole = dir / "whole", resumed = dir / "resumed";
+  ASSERT_EQ(run({program("plexus").string(), "run", scene.string(), "--out", whole.string()}, dir / "whole.log",
+                std::chrono::seconds(120)),
+            0)
+      << read_text(dir / "whole.log");
+  ASSERT_EQ(read_text(whole / "checkpoints" / "latest"), "step_0000000200\n");
+  fs::create_directories(resumed);
+  for (const auto& e : fs::recursive_directory_iterator(whole)) {
+    const fs::path target = resumed / fs::relative(e.path(), whole);
+    if (e.is_directory())
+      fs::create_directories(target);
+    else if (e.is_regular_file() && e.path().filename() != "cells_00000400.h5" && e.path().filename() != "fluid_00000400.h5")
+      fs::copy_file(e.path(), target);
+  }
+  ASSERT_EQ(run({program("plexus").string(), "run", "--restart", resumed.string()}, dir / "restart.log",
+                std::chrono::seconds(120)),
+            0)
+      << read_text(dir / "restart.log");
+  EXPECT_NE(read_text(whole / "fluid.log").find("held 0.5 dx off the walls"), std::string::npos);
+  for (const auto& [file, name] : {std::pair{"cells_00000400.h5", "/cell_0/positions"},
+                                   std::pair{"fluid_00000400.h5", "/velocity"}})
+    EXPECT_EQ(read_dataset(whole / file, name), read_dataset(resumed / file, name)) << file;
 }
 
 // wall_gap needs the cells' reference meshes in the fluid's WELCOME (docs/protocol.md 4.1.2, 1.3):
