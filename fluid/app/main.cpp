@@ -197,7 +197,7 @@ class FluidParticipant {
       team_.step(*solver_);  // on several ranks: then the cells read below are here
       // Checked before the velocities go out, so that a blow-up stops the step it happened in.
       if (solver_->steps_done() % stability_interval == 0)
-        if (auto bad = solver_->check_stability()) {
+        if (auto bad = team_.check_stability(*solver_)) {
           write_fields(series(fs::path(link_.run_directory()) / "instability", false),
                        msg.header.step + 1, msg.header.time + msg.header.dt);
           fail(bad->message(), bad->fix);
@@ -250,17 +250,18 @@ class FluidParticipant {
 
   std::vector<std::string> write_fields(io::FluidSeriesWriter& writer, std::uint64_t step, double time) {
     std::vector<io::NodeField> fields;
-    std::vector<double> velocity, pressure;
     const auto want = [&](const char* f) { return std::find(fields_.begin(), fields_.end(), f) != fields_.end(); };
+    fluid::FluidTeam::Fields moments;
+    if (want("velocity") || want("pressure")) moments = team_.fields(*solver_, want("velocity"), want("pressure"));
+    std::vector<double>& velocity = moments.velocity;
+    std::vector<double>& pressure = moments.density;
     if (want("velocity")) {
-      velocity = solver_->velocity_field();
       const double s = scene_.units.dx() / scene_.units.dt();
       for (double& u : velocity) u *= s;
       fields.push_back({"velocity", "m/s", 3, std::span<const double>(velocity)});
     }
     if (want("pressure")) {
       // p - p0 = c_s^2 (rho - rho0) (seed eq. 7), relative to the reference pressure.
-      pressure = solver_->density_field();
       const double s = scene_.units.scale(dim::pressure);
       for (std::size_t i = 0; i < pressure.size(); ++i)
         pressure[i] = geometry_.solid[i] ? 0.0 : cs2 * (pressure[i] - scene_.params.rho0) * s;
@@ -272,7 +273,6 @@ class FluidParticipant {
 
   void output(const protocol::Message& msg) {
     const fs::path dir = protocol::read_directory(msg);
-    team_.gather_all();
     auto files = write_fields(series(dir, true), msg.header.step, msg.header.time);
     // walls.csv needs X_n. After a step the fluid holds X_{n-1} and u(X_{n-1}), and X_n =
     // X_{n-1} + u dt (the membrane's update, docs/protocol.md 4.2); before the first step of a
@@ -317,8 +317,10 @@ class FluidParticipant {
   void checkpoint(const protocol::Message& msg) {
     const fs::path path = fs::path(protocol::read_directory(msg)) / "fluid.h5";
     io::CheckpointWriter w(path);
-    team_.gather_all();  // on several ranks: every cell's state here (the other slots are rewritten before a step reads them)
-    const auto f = solver_->populations();
+    // On several ranks gathered from every cell's owner: the rest state in the slots no step reads.
+    std::vector<double> gathered;
+    std::span<const double> f = solver_->populations();
+    if (team_.several()) f = gathered = team_.checkpoint_populations(*solver_);
     w.write("populations", f, {f.size()});
     w.set_attribute("steps_done", static_cast<std::int64_t>(solver_->steps_done()));
     w.set_attribute("step", static_cast<std::int64_t>(msg.header.step));

@@ -12,6 +12,15 @@
 
 namespace plexus::fluid {
 
+namespace {
+FluidTeam::Fields one_rank_fields(const FluidSolver& solver, bool velocity, bool density) {
+  FluidTeam::Fields f;
+  if (velocity) f.velocity = solver.velocity_field();
+  if (density) f.density = solver.density_field();
+  return f;
+}
+}  // namespace
+
 #ifdef PLEXUS_HAVE_MPI
 namespace {
 
@@ -87,8 +96,8 @@ void FluidTeam::start(const Geometry& geometry, const FluidParams& params, Delta
   kernel_ = kernel;
   broadcast_geometry(g, p, kernel_, comm_);
   broadcast_value(check_interval_, comm_);
+  broadcast_populations(comm_, solver);
   ranks_ = std::make_unique<FluidRanks>(comm_, solver);
-  ranks_->broadcast_populations();
 }
 
 void FluidTeam::follow() {
@@ -98,8 +107,8 @@ void FluidTeam::follow() {
   broadcast_value(check_interval_, comm_);
   own_solver_ = make_solver(g, p);
   FluidSolver& solver = *own_solver_;
+  broadcast_populations(comm_, solver);
   ranks_ = std::make_unique<FluidRanks>(comm_, solver);
-  ranks_->broadcast_populations();
   std::vector<double> positions, forces;
   for (;;) {
     const int op = next_command();
@@ -113,7 +122,8 @@ void FluidTeam::follow() {
         step_here(solver, check_interval_);
         solver.force_field().clear();  // rank 0 clears after its interpolation
         break;
-      case op_gather: ranks_->gather_all(); break;
+      case op_fields: ranks_->gather_fields(); break;
+      case op_states: ranks_->gather_states(); break;
       case op_finish: return;
       default:
         throw Error("plexus-fluid rank " + std::to_string(rank_) + ": unknown command " + std::to_string(op) +
@@ -142,14 +152,29 @@ void FluidTeam::step(FluidSolver& solver) {
 
 void FluidTeam::step_here(FluidSolver& solver, int check_interval) {
   solver.step();
-  if (check_interval > 0 && solver.steps_done() % check_interval == 0) ranks_->gather_all();
-  else ranks_->gather(solver.force_field().touched);
+  if (check_interval > 0 && solver.steps_done() % check_interval == 0) worst_ = ranks_->worst_cell();
+  ranks_->gather(solver.force_field().touched);
 }
 
-void FluidTeam::gather_all() {
-  if (!several()) return;
-  command(op_gather);
-  ranks_->gather_all();
+std::optional<Instability> FluidTeam::check_stability(const FluidSolver& solver) const {
+  if (!several()) return solver.check_stability();
+  return solver.instability(worst_);
+}
+
+FluidTeam::Fields FluidTeam::fields(const FluidSolver& solver, bool velocity, bool density) {
+  if (!several()) return one_rank_fields(solver, velocity, density);
+  command(op_fields);
+  FluidRanks::Fields f = ranks_->gather_fields();
+  return {std::move(f.velocity), std::move(f.density)};
+}
+
+std::vector<double> FluidTeam::checkpoint_populations(const FluidSolver& solver) {
+  if (!several()) {
+    const std::span<const double> f = solver.populations();
+    return {f.begin(), f.end()};
+  }
+  command(op_states);
+  return solver.whole_populations(ranks_->gather_states());
 }
 
 void FluidTeam::finish() {
@@ -213,7 +238,14 @@ std::size_t FluidTeam::spread(DeltaKernel kernel, std::span<const double> positi
 }
 void FluidTeam::step(FluidSolver& solver) { solver.step(); }
 void FluidTeam::step_here(FluidSolver& solver, int) { solver.step(); }
-void FluidTeam::gather_all() {}
+std::optional<Instability> FluidTeam::check_stability(const FluidSolver& solver) const { return solver.check_stability(); }
+FluidTeam::Fields FluidTeam::fields(const FluidSolver& solver, bool velocity, bool density) {
+  return one_rank_fields(solver, velocity, density);
+}
+std::vector<double> FluidTeam::checkpoint_populations(const FluidSolver& solver) {
+  const std::span<const double> f = solver.populations();
+  return {f.begin(), f.end()};
+}
 void FluidTeam::finish() {}
 void FluidTeam::command(Op) {}
 std::string FluidTeam::summary() const { return "fluid: 1 rank\n"; }

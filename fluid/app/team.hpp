@@ -1,11 +1,12 @@
 // plexus-fluid on several MPI ranks (docs/fluid.md, "Running the fluid on several ranks").
 // Rank 0 is the participant: it alone talks to the coupler, with the protocol unchanged, and
 // tells the other ranks (the followers) what to do next by MPI: spread these forces, step,
-// send the root your cells, finish. Every rank holds the same solver (the same bricks) and
-// sweeps its own share; the forces are spread on every rank from the same arrays in the same
-// order, so each cell's force sums in the single-process order; the velocities are interpolated
-// on rank 0 from the stencil cells' state, which their owners send it after each step. So every
-// number rank 0 sends the coupler or writes is the single process's, bit for bit.
+// send the root your cells, finish. Every rank builds the same solver (the same bricks and cell
+// ids), keeps the populations of its own bricks and their ghost layer, and sweeps its share; the
+// forces are spread on every rank from the same arrays in the same order, so each cell's force
+// sums in the single-process order; the velocities are interpolated on rank 0 from the stencil
+// cells' velocities, which their owners send it after each step. So every number rank 0 sends
+// the coupler or writes is the single process's, bit for bit.
 // Without MPI (or started without mpirun) FluidTeam is one rank and calls the solver directly.
 #pragma once
 #include <algorithm>
@@ -13,6 +14,7 @@
 #include <functional>
 #include <string>
 #include <memory>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -67,7 +69,7 @@ class FluidTeam {
   // Rank 0, once its solver holds the populations it starts from (at rest, spun up or restored):
   // the followers build the same solver, the bricks are shared out, and every rank starts from
   // rank 0's populations. Collective with follow().
-  // check_interval: the steps between two stability checks, which read every cell on rank 0.
+  // check_interval: the steps between two stability checks (a reduction over the ranks).
   void start(const Geometry& geometry, const FluidParams& params, DeltaKernel kernel, FluidSolver& solver,
              int check_interval);
   // The followers' side: build, then obey rank 0 until it says finish. Returns on finish.
@@ -76,11 +78,21 @@ class FluidTeam {
   // Rank 0: the points' forces onto the grid, on every rank.
   std::size_t spread(DeltaKernel kernel, std::span<const double> positions, std::span<const double> forces,
                      FluidSolver& solver);
-  // Rank 0: one step on every rank; then rank 0 holds the state of every cell the interpolation
-  // reads (the cells the forces were spread to) and, every check_interval steps, of every cell.
+  // Rank 0: one step on every rank; then rank 0 holds the velocity of every cell the
+  // interpolation reads (the cells the forces were spread to) and, every check_interval steps,
+  // the worst cell of all ranks.
   void step(FluidSolver& solver);
-  // Rank 0: every fluid cell's state to rank 0 (output, checkpoints).
-  void gather_all();
+  // Rank 0, after a step that ended on a multiple of check_interval: what check_stability()
+  // finds on the whole lattice.
+  std::optional<Instability> check_stability(const FluidSolver& solver) const;
+  // Rank 0: the dense velocity and density fields of the whole box (output; on one rank only
+  // those asked for, on several both).
+  struct Fields {
+    std::vector<double> velocity, density;
+  };
+  Fields fields(const FluidSolver& solver, bool velocity, bool density);
+  // Rank 0 of several: the populations of the whole storage, as one process checkpoints them.
+  std::vector<double> checkpoint_populations(const FluidSolver& solver);
   // Rank 0: the followers finish (BYE, or rank 0 leaves on an error).
   void finish();
 
@@ -88,7 +100,7 @@ class FluidTeam {
   std::string summary() const;
 
  private:
-  enum Op : int { op_spread = 1, op_step, op_gather, op_finish };
+  enum Op : int { op_spread = 1, op_step, op_fields, op_states, op_finish };
   void command(Op op);
   int next_command();
   void step_here(FluidSolver& solver, int check_interval);
@@ -100,6 +112,7 @@ class FluidTeam {
   DeltaKernel kernel_ = DeltaKernel::Cosine4;
 #endif
   int check_interval_ = 0;
+  WorstCell worst_;  // of the last stability check
   bool finished_ = false;
 };
 

@@ -40,6 +40,7 @@
 #include <cstdio>
 #include <limits>
 #include <string>
+#include <unordered_map>
 
 #include <sys/mman.h>
 
@@ -191,6 +192,7 @@ class LbmSolver final : public FluidSolver {
   }
 
   void step() override {
+    held_velocity_.clear();
     if (steps_ % 2 == 0)
       sweep<true>();
     else
@@ -229,7 +231,7 @@ class LbmSolver final : public FluidSolver {
     plan.ranks = ranks;
     for (auto& s : plan.sends) s.assign(static_cast<std::size_t>(ranks) * ranks, {});
     constexpr std::int32_t unwritten = -1;
-    std::vector<std::int32_t> last(f_.size(), unwritten);  // rank * phases + phase of the last write
+    std::vector<std::int32_t> last(L::q * stride_, unwritten);  // rank * phases + phase of the last write
     for (int pass = 0; pass < 2; ++pass)
       for (int phase = 0; phase < HaloPlan::phases; ++phase) {
         for_each_access(phase, owner, [&](int rank, std::uint32_t index, bool write) {
@@ -250,8 +252,17 @@ class LbmSolver final : public FluidSolver {
     return plan;
   }
 
+  std::vector<std::vector<std::uint32_t>> held_bricks(std::span<const int> owner, int ranks) const override {
+    check_owner(owner, ranks);
+    return held_by(owner, ranks, -1);
+  }
+
   void distribute(std::span<const int> owner, int rank, HaloExchange* exchange) override {
     check_owner(owner, std::numeric_limits<int>::max());
+    if (distributed_) throw Error("fluid: the solver is distributed already", "build a new solver to distribute again");
+    hold(held_by(owner, rank + 1, rank).front());
+    owner_.assign(owner.begin(), owner.end());
+    rank_ = rank;
     owned_bricks_.clear();
     owned_cells_ = 0;
     for (std::size_t b = 0; b < rows_.size(); ++b)
@@ -259,14 +270,51 @@ class LbmSolver final : public FluidSolver {
         owned_bricks_.push_back(static_cast<std::uint32_t>(b));
         owned_cells_ += static_cast<std::size_t>(std::popcount(fluid_lanes_[b]));
       }
+    // The owned bricks' rows, links and outlet cells, in indices of the held populations.
+    const auto held = [&](std::uint32_t whole) { return static_cast<std::uint32_t>(stored_index(whole)); };
+    owned_rows_.clear();
+    owned_moving_begin_.assign(1, 0);
+    owned_moving_links_.clear();
+    for (std::uint32_t b : owned_bricks_) {
+      kernels::BrickRows r = rows_[b];
+      for (std::uint32_t& slot : r.row) slot = static_cast<std::uint32_t>(kernels::lanes * held_brick_[slot / kernels::lanes]);
+      owned_rows_.push_back(r);
+      for (std::uint32_t k = moving_links_begin_[b]; k < moving_links_begin_[b + 1]; ++k)
+        owned_moving_links_.push_back({held(moving_links_[k].ghost), held(moving_links_[k].partner), moving_links_[k].delta});
+      owned_moving_begin_.push_back(static_cast<std::uint32_t>(owned_moving_links_.size()));
+    }
     owned_links_.clear();
     for (std::size_t k = 0; k < links_.size(); ++k)
-      if (owner[link_brick_[k]] == rank) owned_links_.push_back(links_[k]);
+      if (owner[link_brick_[k]] == rank) owned_links_.push_back({held(links_[k].ghost), held(links_[k].partner)});
     owned_outlets_.clear();
     for (const OutletCell& o : outlet_cells_)
       if (owner[brick_of(o.cell)] == rank) owned_outlets_.push_back(o);
     exchange_ = exchange;
-    distributed_ = true;
+  }
+
+  std::size_t stored_index(std::size_t whole) const override {
+    if (!distributed_) return whole;
+    const std::size_t i = whole / stride_, slot = whole % stride_;
+    return i * held_stride_ + kernels::lanes * static_cast<std::size_t>(held_brick_[slot / kernels::lanes]) +
+           slot % kernels::lanes;
+  }
+
+  void hold_velocity(std::int32_t cell, const std::array<double, 3>& u) override { held_velocity_[cell] = u; }
+
+  std::vector<double> whole_populations(std::span<const double> states) const override {
+    if (states.size() != L::q * fluid_slots_.size())
+      throw Error("fluid: " + std::to_string(states.size()) + " state values for " + std::to_string(fluid_slots_.size()) +
+                      " fluid cells of " + std::to_string(L::q) + " populations",
+                  "gather every fluid cell's state (FluidRanks::gather_states)");
+    std::vector<double> whole(L::q * stride_);
+    for (int i = 0; i < L::q; ++i)
+      std::fill(whole.begin() + i * stride_, whole.begin() + (i + 1) * stride_, L::w[i] * params_.rho0);
+    std::vector<std::uint32_t> slots;
+    for (std::size_t k = 0; k < fluid_slots_.size(); ++k) {
+      state_slots(fluid_slots_[k], slots);
+      for (int i = 0; i < L::q; ++i) whole[slots[i]] = states[L::q * k + i];
+    }
+    return whole;
   }
 
   std::int64_t steps_done() const override { return steps_; }
@@ -285,13 +333,22 @@ class LbmSolver final : public FluidSolver {
   ForceField& force_field() override { return force_; }
 
   std::array<double, 3> velocity(std::int32_t cell) const override {
+    if (!owns(cell)) {
+      const auto held = held_velocity_.find(cell);
+      if (held == held_velocity_.end()) not_here(cell, "velocity");
+      return held->second;
+    }
     const kernels::Moments m = cell_moments(cell);
     return {m.u[0], m.u[1], m.u[2]};
   }
-  double density(std::int32_t cell) const override { return cell_moments(cell).rho; }
+  double density(std::int32_t cell) const override {
+    if (!owns(cell)) not_here(cell, "density");
+    return cell_moments(cell).rho;
+  }
 
   void set_equilibrium(std::int32_t cell, double rho, const std::array<double, 3>& u) override {
-    for (int i = 0; i < L::q; ++i) f_[read_index(cell, i)] = kernels::equilibrium<L>(i, rho, u.data());
+    if (!owns(cell)) not_here(cell, "equilibrium");
+    for (int i = 0; i < L::q; ++i) f_[stored_index(read_index(cell, i))] = kernels::equilibrium<L>(i, rho, u.data());
   }
 
   void change_relaxation(double tau) override {
@@ -307,14 +364,15 @@ class LbmSolver final : public FluidSolver {
 #pragma omp parallel for schedule(static) if (fluid_cells() >= parallel_threshold)
     for (std::size_t k = 0; k < fluid_slots_.size(); ++k) {
       const std::int32_t cell = fluid_slots_[k];
+      if (!owns(cell)) continue;
       double f[L::q], neq[L::q], g[3];
-      for (int i = 0; i < L::q; ++i) f[i] = f_[read_index(cell, i)];
+      for (int i = 0; i < L::q; ++i) f[i] = f_[stored_index(read_index(cell, i))];
       const kernels::Moments m = kernels::moments<L>(f, cell_force(cell, g));
       for (int i = 0; i < L::q; ++i) neq[i] = f[i] - kernels::equilibrium<L>(i, m.rho, m.u);
       const double rho = params_.rho0 + (m.rho - params_.rho0) * nu_ratio;
       for (int i = 0; i < L::q; ++i) {
         const double n_even = 0.5 * (neq[i] + neq[L::opposite[i]]), n_odd = 0.5 * (neq[i] - neq[L::opposite[i]]);
-        f_[read_index(cell, i)] = kernels::equilibrium<L>(i, rho, m.u) + even * n_even + odd * n_odd;
+        f_[stored_index(read_index(cell, i))] = kernels::equilibrium<L>(i, rho, m.u) + even * n_even + odd * n_odd;
       }
     }
     params_ = next;
@@ -325,6 +383,7 @@ class LbmSolver final : public FluidSolver {
     std::vector<double> u(3 * geo_.cell_count(), 0.0);
 #pragma omp parallel for schedule(static) if (fluid_cells() >= parallel_threshold)
     for (std::size_t k = 0; k < fluid_slots_.size(); ++k) {
+      if (!owns(fluid_slots_[k])) continue;
       const kernels::Moments m = cell_moments(fluid_slots_[k]);
       double* out = &u[3 * dense_index(fluid_slots_[k])];
       out[0] = m.u[0];
@@ -338,16 +397,18 @@ class LbmSolver final : public FluidSolver {
     std::vector<double> rho(geo_.cell_count(), 0.0);
 #pragma omp parallel for schedule(static) if (fluid_cells() >= parallel_threshold)
     for (std::size_t k = 0; k < fluid_slots_.size(); ++k)
-      rho[dense_index(fluid_slots_[k])] = cell_moments(fluid_slots_[k]).rho;
+      if (owns(fluid_slots_[k])) rho[dense_index(fluid_slots_[k])] = cell_moments(fluid_slots_[k]).rho;
     return rho;
   }
 
-  // The populations the next step reads, of the fluid cells only (ghost slots hold copies).
+  // The populations the next step reads, of the fluid cells only (ghost slots hold copies); on
+  // a distributed solver of the cells it owns (so is flow_rate()).
   double total_mass() const override {
     double mass = 0;
 #pragma omp parallel for reduction(+ : mass) schedule(static) if (fluid_cells() >= parallel_threshold)
     for (std::size_t k = 0; k < fluid_slots_.size(); ++k)
-      for (int i = 0; i < L::q; ++i) mass += f_[read_index(fluid_slots_[k], i)];
+      if (owns(fluid_slots_[k]))
+        for (int i = 0; i < L::q; ++i) mass += f_[stored_index(read_index(fluid_slots_[k], i))];
     return mass;
   }
 
@@ -360,7 +421,7 @@ class LbmSolver final : public FluidSolver {
     for (int z = 0; z < geo_.nz; ++z)
       for (int y = 0; y < geo_.ny; ++y) {
         const std::int32_t cell = dense_to_slot_[geo_.index(x, y, z)];
-        if (cell >= 0) {
+        if (cell >= 0 && owns(cell)) {
           const kernels::Moments m = cell_moments(cell);
           q += m.rho * m.u[0];
         }
@@ -368,26 +429,29 @@ class LbmSolver final : public FluidSolver {
     return q / params_.rho0;
   }
 
-  std::optional<Instability> check_stability() const override {
-    // The worst cell: the first non-finite one, else the largest Mach number (index order, so
-    // that every thread count names the same cell).
-    struct Worst {
-      double mach = 0;
-      std::size_t k = SIZE_MAX;
-      bool not_finite = false;
-    };
-    Worst worst;
-#pragma omp declare reduction(worse : Worst : omp_out = worse(omp_out, omp_in)) initializer(omp_priv = Worst{})
+  std::optional<Instability> check_stability() const override { return instability(worst_cell()); }
+
+  // The worst cell: the first non-finite one, else the largest Mach number (index order, so
+  // that every thread count and rank count names the same cell).
+  WorstCell worst_cell() const override {
+    WorstCell worst;
+#pragma omp declare reduction(worse : WorstCell : omp_out = WorstCell::worse(omp_out, omp_in)) \
+    initializer(omp_priv = WorstCell{})
 #pragma omp parallel for reduction(worse : worst) schedule(static) if (fluid_cells() >= parallel_threshold)
     for (std::size_t k = 0; k < fluid_slots_.size(); ++k) {
+      if (!owns(fluid_slots_[k])) continue;
       const kernels::Moments m = cell_moments(fluid_slots_[k]);
       const double mach = std::sqrt(m.u[0] * m.u[0] + m.u[1] * m.u[1] + m.u[2] * m.u[2]) / cs;
-      worst = worse(worst, Worst{mach, k, !std::isfinite(m.rho) || !std::isfinite(mach)});
+      worst = WorstCell::worse(worst, WorstCell{mach, k, !std::isfinite(m.rho) || !std::isfinite(mach)});
     }
+    return worst;
+  }
+
+  std::optional<Instability> instability(const WorstCell& worst) const override {
     if (!worst.not_finite && !(worst.mach > params_.mach_limit)) return std::nullopt;
     Instability s;
     s.step = steps_;
-    s.cell = coordinates(fluid_slots_[worst.k]);
+    s.cell = coordinates(fluid_slots_[worst.index]);
     s.value = worst.not_finite ? std::numeric_limits<double>::quiet_NaN() : worst.mach;
     s.cause = worst.not_finite ? "density or velocity is NaN"
                                : "local Mach number " + num(worst.mach) + " > limit " + num(params_.mach_limit);
@@ -410,19 +474,87 @@ class LbmSolver final : public FluidSolver {
     for (std::uint8_t m : bounce_) r.bounce_links += static_cast<std::size_t>(std::popcount(m));
     r.wall_bricks = bounce_.size() / L::q;
     r.outlet_cells = outlet_cells_.size();
+    r.held_bricks = distributed_ ? (f_.size() / L::q - 16) / kernels::lanes : brick_key_.size();
+    r.population_bytes = f_.size() * sizeof(double);
     return r;
   }
 
+  // The whole storage's populations (a checkpoint; populations() itself before distribute(), to
+  // set the step count); a distributed solver keeps its held bricks'.
   void restore(std::span<const double> populations, std::int64_t steps_done) override {
-    if (populations.size() != f_.size() || steps_done < 0)
+    if (populations.size() != L::q * stride_ || steps_done < 0)
       throw Error("fluid checkpoint: " + std::to_string(populations.size()) + " populations at step " +
-                      std::to_string(steps_done) + " for a solver holding " + std::to_string(f_.size()),
+                      std::to_string(steps_done) + " for a solver storing " + std::to_string(L::q * stride_),
                   "restart with the geometry and lattice the checkpoint was written with");
-    std::copy(populations.begin(), populations.end(), f_.begin());
+    if (!distributed_) {
+      if (populations.data() != f_.data()) std::copy(populations.begin(), populations.end(), f_.begin());
+    } else {
+      for (std::size_t brick = 0; brick < held_brick_.size(); ++brick)
+        if (held_brick_[brick] >= 0)
+          for (int i = 0; i < L::q; ++i)
+            std::copy_n(populations.begin() + i * stride_ + kernels::lanes * brick, kernels::lanes,
+                        f_.begin() + i * held_stride_ + kernels::lanes * held_brick_[brick]);
+    }
     steps_ = steps_done;
   }
 
  private:
+  bool owns(std::int32_t cell) const { return !distributed_ || owner_[brick_of(cell)] == rank_; }
+  [[noreturn]] void not_here(std::int32_t cell, const char* what) const {
+    const std::array<int, 3> p = coordinates(cell);
+    throw Error("fluid rank " + std::to_string(rank_) + ": the " + what + " of cell (" + std::to_string(p[0]) + ", " +
+                    std::to_string(p[1]) + ", " + std::to_string(p[2]) + "), which rank " +
+                    std::to_string(owner_[brick_of(cell)]) + " owns",
+                "ask the owner (FluidRanks::gather) before reading a cell on another rank");
+  }
+
+  // held_bricks() of the ranks 0 .. ranks - 1, or of `only` alone (only >= 0: one list).
+  std::vector<std::vector<std::uint32_t>> held_by(std::span<const int> owner, int ranks, int only) const {
+    const std::size_t bricks = brick_key_.size();
+    const int first = only < 0 ? 0 : only, count = only < 0 ? ranks : 1;
+    std::vector<bool> mark(bricks * static_cast<std::size_t>(count), false);
+    const auto keep = [&](int r, std::size_t brick) {
+      if (r >= first && r < first + count) mark[static_cast<std::size_t>(r - first) * bricks + brick] = true;
+    };
+    const int row_b = (axis_ + 1) % 3, row_c = (axis_ + 2) % 3;
+    for (std::size_t brick = 0; brick < bricks; ++brick) {
+      if (fluid_brick_[brick] < 0) continue;
+      const int r = owner[static_cast<std::size_t>(fluid_brick_[brick])];
+      if (r < first || r >= first + count) continue;
+      const std::array<int, 3> p = brick_position(brick);
+      for (int dc = -1; dc <= 1; ++dc)
+        for (int db = -1; db <= 1; ++db)
+          for (int da = -1; da <= 1; ++da)
+            keep(r, static_cast<std::size_t>(
+                        brick_slot_[brick_key(p[0] + da, wrap_row(p[1] + db, row_b), wrap_row(p[2] + dc, row_c))]));
+    }
+    for (int phase = 0; phase < HaloPlan::phases; ++phase)
+      for_each_access(phase, owner, [&](int r, std::uint32_t index, bool) { keep(r, index % stride_ / kernels::lanes); });
+    std::vector<std::vector<std::uint32_t>> held(static_cast<std::size_t>(count));
+    for (int k = 0; k < count; ++k)
+      for (std::size_t brick = 0; brick < bricks; ++brick)
+        if (mark[static_cast<std::size_t>(k) * bricks + brick]) held[k].push_back(static_cast<std::uint32_t>(brick));
+    return held;
+  }
+
+  // From now on only `held` bricks' populations (storage numbers, ascending): in that order, so
+  // that the bricks of a row, consecutive in the whole storage, stay consecutive (the sweep's
+  // shifted loads read the next brick of the row).
+  void hold(const std::vector<std::uint32_t>& held) {
+    held_brick_.assign(brick_key_.size(), -1);
+    for (std::size_t k = 0; k < held.size(); ++k) held_brick_[held[k]] = static_cast<std::int32_t>(k);
+    held_stride_ = kernels::lanes * held.size() + 16;  // padded as build_bricks() pads stride_
+    std::vector<double, HugePageAllocator<double>> f(L::q * held_stride_);
+    for (int i = 0; i < L::q; ++i) {
+      std::fill(f.begin() + i * held_stride_, f.begin() + (i + 1) * held_stride_, L::w[i] * params_.rho0);
+      for (std::size_t k = 0; k < held.size(); ++k)
+        std::copy_n(f_.begin() + i * stride_ + kernels::lanes * held[k], kernels::lanes,
+                    f.begin() + i * held_stride_ + kernels::lanes * k);
+    }
+    f_ = std::move(f);
+    distributed_ = true;
+  }
+
   void check_owner(std::span<const int> owner, int ranks) const {
     if (owner.size() != rows_.size())
       throw Error("fluid decomposition: " + std::to_string(owner.size()) + " owners for " +
@@ -478,14 +610,6 @@ class LbmSolver final : public FluidSolver {
           if (L::c[i][0] < 0) visit(r, index(read_index(o.cell, i, !even)), true);
       }
     }
-  }
-
-  template <class W>
-  static W worse(const W& a, const W& b) {
-    if (a.not_finite != b.not_finite) return a.not_finite ? a : b;
-    if (a.not_finite) return a.k < b.k ? a : b;
-    if (a.mach != b.mach) return a.mach > b.mach ? a : b;
-    return a.k < b.k ? a : b;
   }
 
   // Brick (ba, b, c) of the grid of bricks around the box: ba = -1 .. nba along the brick axis,
@@ -556,17 +680,17 @@ class LbmSolver final : public FluidSolver {
   template <bool NextEven>
   void apply_outlet(const OutletCell& o) {
     double fd[L::q];
-    for (int i = 0; i < L::q; ++i) fd[i] = f_[read_index(o.donor, i, NextEven)];
+    for (int i = 0; i < L::q; ++i) fd[i] = f_[stored_index(read_index(o.donor, i, NextEven))];
     const kernels::Moments m = kernels::moments<L>(fd, nullptr);
     for (int i = 0; i < L::q; ++i)
       if (L::c[i][0] < 0)
-        f_[read_index(o.cell, i, NextEven)] =
+        f_[stored_index(read_index(o.cell, i, NextEven))] =
             fd[i] + (params_.rho0 - m.rho) / m.rho * kernels::equilibrium<L>(i, m.rho, m.u);
   }
 
   kernels::Moments cell_moments(std::int32_t cell) const {
     double f[L::q], g[3];
-    for (int i = 0; i < L::q; ++i) f[i] = f_[read_index(cell, i)];
+    for (int i = 0; i < L::q; ++i) f[i] = f_[stored_index(read_index(cell, i))];
     return kernels::moments<L>(f, cell_force(cell, g));
   }
 
@@ -599,7 +723,7 @@ class LbmSolver final : public FluidSolver {
     const std::uint8_t* bounce;
   };
   SweepContext sweep_context() {
-    return {{f_.data(), stride_},
+    return {{f_.data(), distributed_ ? held_stride_ : stride_},
             force_.is_touched.data(),
             {force_.g.data(), {params_.body_force[0], params_.body_force[1], params_.body_force[2]}},
             has_body_force_ ? kernels::Forcing::Uniform : kernels::Forcing::None,
@@ -607,14 +731,16 @@ class LbmSolver final : public FluidSolver {
             bounce_.data()};
   }
 
-  // One fluid brick, with its bounce-back links.
+  // One fluid brick b, with its bounce-back links: `rows` in the slots of x.f (rows_[b], or its
+  // held slots on a distributed solver), the moving links [moving, moving_end) in its indices.
   template <bool Even, Collision C, int A>
-  [[gnu::always_inline]] inline void sweep_brick(const SweepContext& x, std::size_t b) {
+  [[gnu::always_inline]] inline void sweep_brick(const SweepContext& x, std::size_t b, const kernels::BrickRows& rows,
+                                                 const MovingLink* moving, const MovingLink* moving_end) {
     using kernels::Forcing;
-    const kernels::BrickRows& rows = rows_[b];
+    const std::size_t cell = rows_[b].row[kernels::row_of(0, 0)];  // lane 0's cell id, for the force field
     std::uint64_t any_touched;  // the lanes flags of the brick at once
     static_assert(kernels::lanes == sizeof any_touched);
-    std::memcpy(&any_touched, x.touched + rows.row[kernels::row_of(0, 0)], sizeof any_touched);
+    std::memcpy(&any_touched, x.touched + cell, sizeof any_touched);
     const std::uint8_t* const walls = Even || bounce_of_[b] == no_walls ? nullptr : x.bounce + bounce_of_[b];
     switch (any_touched != 0 ? Forcing::Field : x.untouched) {
       case Forcing::None:
@@ -624,13 +750,15 @@ class LbmSolver final : public FluidSolver {
         kernels::collide_stream_brick<L, C, Forcing::Uniform, Even, A>(x.s, rows, fluid_lanes_[b], relax_, x.force,
                                                                        walls);
         break;
-      case Forcing::Field:
-        kernels::collide_stream_brick<L, C, Forcing::Field, Even, A>(x.s, rows, fluid_lanes_[b], relax_, x.force, walls);
+      case Forcing::Field: {
+        const kernels::BlockForce here{x.force.field + 3 * cell, {x.force.body[0], x.force.body[1], x.force.body[2]}};
+        kernels::collide_stream_brick<L, C, Forcing::Field, Even, A>(x.s, rows, fluid_lanes_[b], relax_, here, walls);
         break;
+      }
     }
     double* const f = x.f;
-    for (std::uint32_t k = moving_links_begin_[b]; k < moving_links_begin_[b + 1]; ++k) {
-      const MovingLink& l = moving_links_[k];
+    for (; moving != moving_end; ++moving) {
+      const MovingLink& l = *moving;
       if constexpr (Even)
         f[l.ghost] = f[l.partner] + l.delta;
       else
@@ -658,7 +786,9 @@ class LbmSolver final : public FluidSolver {
 #pragma omp parallel if (fluid_cells() >= parallel_threshold)
     {
 #pragma omp for schedule(static) nowait
-      for (std::size_t b = 0; b < bricks; ++b) sweep_brick<Even, C, A>(x, b);
+      for (std::size_t b = 0; b < bricks; ++b)
+        sweep_brick<Even, C, A>(x, b, rows_[b], moving_links_.data() + moving_links_begin_[b],
+                                moving_links_.data() + moving_links_begin_[b + 1]);
       if (periodic + outlets > 0) {
 #pragma omp barrier
         if (periodic > 0) {
@@ -682,7 +812,9 @@ class LbmSolver final : public FluidSolver {
     const bool parallel = owned_cells_ >= parallel_threshold;
     const int phase = Even ? 0 : 3;
 #pragma omp parallel for schedule(static) if (parallel)
-    for (std::size_t k = 0; k < bricks; ++k) sweep_brick<Even, C, A>(x, owned_bricks_[k]);
+    for (std::size_t k = 0; k < bricks; ++k)
+      sweep_brick<Even, C, A>(x, owned_bricks_[k], owned_rows_[k], owned_moving_links_.data() + owned_moving_begin_[k],
+                              owned_moving_links_.data() + owned_moving_begin_[k + 1]);
     if (exchange_) exchange_->exchange(phase, f_.data());
 #pragma omp parallel for schedule(static) if (parallel)
     for (std::size_t k = 0; k < owned_links_.size(); ++k) copy_link<Even>(x.f, owned_links_[k]);
@@ -942,9 +1074,17 @@ class LbmSolver final : public FluidSolver {
   std::int64_t steps_ = 0;
   // Several ranks (distribute()): this rank's share of the sweep and of the copies after it.
   bool distributed_ = false;
+  int rank_ = 0;
+  std::vector<int> owner_;                     // per fluid brick
+  std::vector<std::int32_t> held_brick_;       // storage number -> number among the held bricks, -1 not held
+  std::size_t held_stride_ = 0;                // stride of the held populations f_
   std::vector<std::uint32_t> owned_bricks_;
   std::size_t owned_cells_ = 0;
-  std::vector<Link> owned_links_;
+  std::vector<kernels::BrickRows> owned_rows_;         // per owned brick: rows_ in held slots
+  std::vector<MovingLink> owned_moving_links_;         // in held indices
+  std::vector<std::uint32_t> owned_moving_begin_;      // owned brick k: [begin[k], begin[k + 1])
+  std::unordered_map<std::int32_t, std::array<double, 3>> held_velocity_;  // hold_velocity(), this step
+  std::vector<Link> owned_links_;                      // in held indices
   std::vector<OutletCell> owned_outlets_;
   HaloExchange* exchange_ = nullptr;
 };
@@ -963,6 +1103,12 @@ std::size_t FluidSolver::brick_of(std::int32_t) const { not_distributable(); }
 void FluidSolver::state_slots(std::int32_t, std::vector<std::uint32_t>&) const { not_distributable(); }
 std::span<double> FluidSolver::mutable_populations() { not_distributable(); }
 std::span<const std::int32_t> FluidSolver::fluid_slots() const { not_distributable(); }
+WorstCell FluidSolver::worst_cell() const { not_distributable(); }
+std::optional<Instability> FluidSolver::instability(const WorstCell&) const { not_distributable(); }
+std::vector<std::vector<std::uint32_t>> FluidSolver::held_bricks(std::span<const int>, int) const { not_distributable(); }
+std::size_t FluidSolver::stored_index(std::size_t whole) const { return whole; }
+void FluidSolver::hold_velocity(std::int32_t, const std::array<double, 3>&) { not_distributable(); }
+std::vector<double> FluidSolver::whole_populations(std::span<const double>) const { not_distributable(); }
 
 std::size_t HaloPlan::populations_per_step() const {
   std::size_t n = 0;

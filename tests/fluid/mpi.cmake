@@ -33,6 +33,26 @@ if(PLEXUS_MPI)
   endforeach()
 endif()
 
+# The populations each rank holds: at most its share of one process's plus its ghost layer as the
+# partition reports it (fluid-ranks-check --storage; the mutation run is named there).
+if(PLEXUS_MPI)
+  foreach(entry IN ITEMS "channel|${PROJECT_SOURCE_DIR}/configs/channel_poiseuille.toml|"
+                         "pillars|${PROJECT_SOURCE_DIR}/configs/pillars_channel.toml|--dx=2 um")
+    string(REPLACE "|" ";" parts "${entry}")
+    list(GET parts 0 name)
+    list(GET parts 1 geometry)
+    list(GET parts 2 extra)
+    foreach(n 2 4)
+      add_test(NAME fluid_ranks_storage_${name}_${n}
+               COMMAND ${MPIEXEC_EXECUTABLE} --oversubscribe --allow-run-as-root -np ${n}
+                       $<TARGET_FILE:fluid-ranks-check> ${geometry} --steps 2 --storage ${extra}
+                       --out ${CMAKE_CURRENT_BINARY_DIR}/fluid_ranks_storage_${name}_${n}.bin)
+      set_tests_properties(fluid_ranks_storage_${name}_${n} PROPERTIES LABELS integration TIMEOUT 120
+                           ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1;OMP_WAIT_POLICY=PASSIVE")
+    endforeach()
+  endforeach()
+endif()
+
 # plexus run with --fluid-ranks against one fluid rank: the whole coupled run (fields, cell files,
 # CSV), and a restart from a 2-rank checkpoint on 2 and on 1 rank.
 if(PLEXUS_MPI AND "coupler" IN_LIST PLEXUS_COMPONENTS AND "membrane" IN_LIST PLEXUS_COMPONENTS)

@@ -57,7 +57,7 @@ void expect_brick_matches_reference(std::uint8_t fluid_lanes, std::mt19937& rng,
   std::shuffle(candidates.begin(), candidates.end(), rng);
   for (int k = 0; k < 9; ++k) rows.row[k] = candidates[k];
   const kernels::Relaxation relax = kernels::relaxation(0.73, 3.0 / 16.0);
-  const kernels::BlockForce force{field.data(), {2e-4, -1e-4, 3e-4}};
+  const kernels::BlockForce force{field.data() + 3 * rows.row[kernels::row_of(0, 0)], {2e-4, -1e-4, 3e-4}};
 
   std::uint8_t bounce[L::q] = {};
   if (walls)

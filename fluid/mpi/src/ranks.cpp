@@ -85,73 +85,134 @@ void MpiHaloExchange::exchange(int phase, double* f) {
   seconds_ += MPI_Wtime() - t0;
 }
 
+void MpiHaloExchange::hold(const FluidSolver& solver) {
+  for (auto& phase : peers_)
+    for (Peer& p : phase)
+      for (auto* list : {&p.send, &p.receive})
+        for (std::uint32_t& index : *list) index = static_cast<std::uint32_t>(solver.stored_index(index));
+}
+
 FluidRanks::FluidRanks(MPI_Comm comm, FluidSolver& solver, std::span<const int> owner)
     : comm_(comm), solver_(solver), rank_(rank_of(comm)), plan_(plan_of(comm, solver, owner, decomposition_)),
       halo_(comm, plan_) {
   MPI_Comm_size(comm, &size_);
   halo_per_step_ = plan_.populations_per_step();
-  solver_.state_slots(solver_.fluid_slots().front(), slots_);
-  q_ = slots_.size();
-  solver_.distribute(decomposition_.owner, rank_, &halo_);
-}
-
-std::size_t FluidRanks::owned_count(std::span<const std::int32_t> cells, int owner) const {
-  std::size_t n = 0;
-  for (std::int32_t c : cells) n += decomposition_.owner[solver_.brick_of(c)] == owner;
-  return n;
-}
-
-void FluidRanks::pack(std::span<const std::int32_t> cells, int owner, std::vector<double>& out) const {
-  const std::span<const double> f = solver_.populations();
   std::vector<std::uint32_t> slots;
-  out.clear();
-  for (std::int32_t c : cells)
-    if (decomposition_.owner[solver_.brick_of(c)] == owner) {
-      solver_.state_slots(c, slots);
-      for (std::uint32_t s : slots) out.push_back(f[s]);
-    }
+  solver_.state_slots(solver_.fluid_slots().front(), slots);
+  q_ = slots.size();
+  solver_.distribute(decomposition_.owner, rank_, &halo_);
+  halo_.hold(solver_);
 }
 
-void FluidRanks::unpack(std::span<const std::int32_t> cells, int owner, const double* in) {
-  const std::span<double> f = solver_.mutable_populations();
-  for (std::int32_t c : cells)
-    if (decomposition_.owner[solver_.brick_of(c)] == owner) {
-      solver_.state_slots(c, slots_);
-      for (std::uint32_t s : slots_) f[s] = *in++;
-    }
+template <class Value>
+std::vector<double> FluidRanks::gather_values(std::span<const std::int32_t> cells, std::size_t per_cell, int root,
+                                              Value&& value) {
+  std::vector<double> mine;
+  if (rank_ != root) {
+    for (std::int32_t c : cells)
+      if (owner_of(c) == rank_) {
+        mine.resize(mine.size() + per_cell);
+        value(c, mine.data() + mine.size() - per_cell);
+      }
+    if (!mine.empty())  // the root knows who owns what and expects nothing from a rank with no cell
+      check(MPI_Send(mine.data(), static_cast<int>(mine.size()), MPI_DOUBLE, root, HaloPlan::phases, comm_),
+            "MPI_Send of fluid cells to the root");
+    return {};
+  }
+  std::vector<double> out(cells.size() * per_cell);
+  std::vector<std::size_t> count(static_cast<std::size_t>(size_), 0);
+  for (std::size_t k = 0; k < cells.size(); ++k) {
+    const int r = owner_of(cells[k]);
+    ++count[static_cast<std::size_t>(r)];
+    if (r == root) value(cells[k], out.data() + k * per_cell);
+  }
+  for (int r = 0; r < size_; ++r) {
+    if (r == root || count[static_cast<std::size_t>(r)] == 0) continue;
+    mine.resize(count[static_cast<std::size_t>(r)] * per_cell);
+    check(MPI_Recv(mine.data(), static_cast<int>(mine.size()), MPI_DOUBLE, r, HaloPlan::phases, comm_, MPI_STATUS_IGNORE),
+          "MPI_Recv of fluid cells on the root");
+    const double* in = mine.data();
+    for (std::size_t k = 0; k < cells.size(); ++k)
+      if (owner_of(cells[k]) == r) {
+        std::copy_n(in, per_cell, out.data() + k * per_cell);
+        in += per_cell;
+      }
+  }
+  return out;
 }
 
 void FluidRanks::gather(std::span<const std::int32_t> cells, int root) {
   if (size_ == 1 || cells.empty()) return;  // the same list on every rank: all skip alike
-  std::vector<double> mine;
-  if (rank_ != root) {
-    if (owned_count(cells, rank_) == 0) return;  // the root knows it and expects nothing
-    pack(cells, rank_, mine);
-    check(MPI_Send(mine.data(), static_cast<int>(mine.size()), MPI_DOUBLE, root, HaloPlan::phases, comm_),
-          "MPI_Send of the fluid state to the root");
-    return;
-  }
-  std::vector<double> in;
-  for (int r = 0; r < size_; ++r) {
-    if (r == root) continue;
-    in.resize(owned_count(cells, r) * q_);
-    if (in.empty()) continue;
-    check(MPI_Recv(in.data(), static_cast<int>(in.size()), MPI_DOUBLE, r, HaloPlan::phases, comm_, MPI_STATUS_IGNORE),
-          "MPI_Recv of the fluid state on the root");
-    unpack(cells, r, in.data());
-  }
+  const std::vector<double> u = gather_values(cells, 3, root, [&](std::int32_t c, double* out) {
+    const std::array<double, 3> v = solver_.velocity(c);
+    std::copy(v.begin(), v.end(), out);
+  });
+  if (rank_ != root) return;
+  for (std::size_t k = 0; k < cells.size(); ++k)
+    if (owner_of(cells[k]) != root) solver_.hold_velocity(cells[k], {u[3 * k], u[3 * k + 1], u[3 * k + 2]});
 }
 
-void FluidRanks::broadcast_populations(int root) {
-  const std::span<double> f = solver_.mutable_populations();
-  std::int64_t steps = solver_.steps_done();
-  check(MPI_Bcast(&steps, 1, MPI_INT64_T, root, comm_), "MPI_Bcast of the step count");
+FluidRanks::Fields FluidRanks::gather_fields(int root) {
+  const std::span<const std::int32_t> cells = solver_.fluid_slots();
+  const std::vector<double> moments = gather_values(cells, 4, root, [&](std::int32_t c, double* out) {
+    const std::array<double, 3> v = solver_.velocity(c);
+    std::copy(v.begin(), v.end(), out);
+    out[3] = solver_.density(c);
+  });
+  if (rank_ != root) return {};
+  const Geometry& g = solver_.geometry();
+  Fields f{std::vector<double>(3 * g.cell_count(), 0.0), std::vector<double>(g.cell_count(), 0.0)};
+  for (std::size_t k = 0; k < cells.size(); ++k) {
+    const std::array<int, 3> p = solver_.coordinates(cells[k]);
+    const std::size_t at = g.index(p[0], p[1], p[2]);
+    std::copy_n(&moments[4 * k], 3, &f.velocity[3 * at]);
+    f.density[at] = moments[4 * k + 3];
+  }
+  return f;
+}
+
+std::vector<double> FluidRanks::gather_states(int root) {
+  const std::span<const double> f = solver_.populations();
+  std::vector<std::uint32_t> slots;
+  return gather_values(solver_.fluid_slots(), q_, root, [&](std::int32_t c, double* out) {
+    solver_.state_slots(c, slots);
+    for (std::uint32_t s : slots) *out++ = f[solver_.stored_index(s)];
+  });
+}
+
+namespace {
+void worse_cells(void* in, void* inout, int* count, MPI_Datatype*) {
+  const auto* a = static_cast<const WorstCell*>(in);
+  auto* b = static_cast<WorstCell*>(inout);
+  for (int k = 0; k < *count; ++k) b[k] = WorstCell::worse(a[k], b[k]);
+}
+}  // namespace
+
+WorstCell FluidRanks::worst_cell() {
+  WorstCell worst = solver_.worst_cell();
+  if (size_ == 1) return worst;
+  MPI_Datatype type;
+  MPI_Op op;
+  MPI_Type_contiguous(static_cast<int>(sizeof(WorstCell)), MPI_BYTE, &type);
+  MPI_Type_commit(&type);
+  MPI_Op_create(&worse_cells, 1, &op);  // commutative: worse() is a total order
+  const int code = MPI_Allreduce(MPI_IN_PLACE, &worst, 1, type, op, comm_);
+  MPI_Op_free(&op);
+  MPI_Type_free(&type);
+  check(code, "MPI_Allreduce of the stability check");
+  return worst;
+}
+
+void broadcast_populations(MPI_Comm comm, FluidSolver& solver, int root) {
+  const std::span<double> f = solver.mutable_populations();
+  std::int64_t steps = solver.steps_done();
+  check(MPI_Bcast(&steps, 1, MPI_INT64_T, root, comm), "MPI_Bcast of the step count");
   // In pieces of at most 2^30 values (MPI counts are int).
   constexpr std::size_t piece = std::size_t(1) << 30;
   for (std::size_t at = 0; at < f.size(); at += piece)
-    check(MPI_Bcast(f.data() + at, static_cast<int>(std::min(piece, f.size() - at)), MPI_DOUBLE, root, comm_),
+    check(MPI_Bcast(f.data() + at, static_cast<int>(std::min(piece, f.size() - at)), MPI_DOUBLE, root, comm),
           "MPI_Bcast of the populations");
-  if (rank_ != root) solver_.restore(std::vector<double>(f.begin(), f.end()), steps);
+  if (rank_of(comm) != root) solver.restore(f, steps);  // the populations are in place: the step count
 }
 
 }  // namespace plexus::fluid

@@ -1,5 +1,5 @@
 // The fluid on N MPI ranks against one process, bit for bit (tests/fluid/mpi.cmake).
-//   fluid-ranks-check GEOMETRY --steps N --out FILE [--serial] [--capsule]
+//   fluid-ranks-check GEOMETRY --steps N --out FILE [--serial] [--capsule] [--round-robin] [--storage]
 // GEOMETRY: `dense` (a periodic box with a body force, D3Q27 BGK), `dense19` (the same, D3Q19
 // TRT), or a scene file (its fluid: lattice, collision, tau, boundaries; `--dx` overrides the
 // scene's). Every cell starts from the equilibrium of a smooth density and velocity wave. --capsule adds a sphere of immersed-boundary points near the box centre, spread and
@@ -9,7 +9,8 @@
 // every kind of link (periodic, walls, inlet, outlet) crosses ranks. --serial runs the plain solver (no decomposition);
 // without it the solver is distributed over the ranks of MPI_COMM_WORLD. Rank 0 writes FILE:
 // the state (the populations the next step reads) of every fluid cell in storage order, the
-// velocity and density fields, and with --capsule the interpolated velocities of every step;
+// velocity and density fields, the stability check's worst cell, and with --capsule the
+// interpolated velocities of every step;
 // two runs agree if and only if the files are byte for byte equal.
 #include <mpi.h>
 
@@ -45,11 +46,45 @@ Geometry dense_box() {
 
 void append(std::vector<double>& out, std::span<const double> v) { out.insert(out.end(), v.begin(), v.end()); }
 
+// --storage: the populations each rank holds (as its solver reports them) against one process's,
+// S1: at most S1 (1 + imbalance) / N for its share plus its ghost layer, the bricks it holds but
+// does not own as the partition reports them (held_bricks(), each Q 8 lanes doubles), plus the
+// padding of one array (16 slots a direction). Exits 1 naming the rank that holds more.
+// Mutation run (docs/fluid.md): FluidSolver::distribute() keeping the whole array (hold() of every
+// stored brick) fails on every rank.
+int check_storage(const FluidSolver& solver, std::size_t whole_bytes, const Decomposition& d, int rank, int size) {
+  const std::uint64_t mine = solver.storage().population_bytes;
+  std::vector<std::uint64_t> held_bytes(static_cast<std::size_t>(size));
+  MPI_Gather(&mine, 1, MPI_UINT64_T, held_bytes.data(), 1, MPI_UINT64_T, 0, MPI_COMM_WORLD);
+  if (rank != 0) return 0;
+  const std::size_t q = solver.params().lattice == LatticeKind::D3Q19 ? 19 : 27;
+  const double brick_bytes = 8.0 * q * 8, padding = 16.0 * q * 8;
+  const std::vector<std::vector<std::uint32_t>> held = solver.held_bricks(d.owner, size);
+  std::vector<std::size_t> owned(static_cast<std::size_t>(size), 0);
+  for (int r : d.owner) ++owned[static_cast<std::size_t>(r)];
+  int code = 0;
+  for (int r = 0; r < size; ++r) {
+    const std::size_t ghost = held[r].size() - owned[r];
+    const double share = double(whole_bytes) * (1 + d.imbalance()) / size, halo = brick_bytes * double(ghost);
+    const double bound = share + halo + padding;
+    std::printf("fluid-ranks-check: rank %d holds %.1f KiB of populations (one process %.1f KiB: %.3f); its share "
+                "1/%d %s %.1f KiB, its ghost layer %zu bricks %.1f KiB (%.3f of one process): bound %.1f KiB\n",
+                r, held_bytes[r] / 1024.0, whole_bytes / 1024.0, double(held_bytes[r]) / double(whole_bytes), size,
+                d.imbalance() > 0 ? "(with the imbalance)" : "", share / 1024, ghost, halo / 1024, halo / double(whole_bytes),
+                bound / 1024);
+    if (double(held_bytes[r]) > bound) {
+      std::printf("fluid-ranks-check: rank %d holds more than its share and ghost layer\n", r);
+      code = 1;
+    }
+  }
+  return code;
+}
+
 int run(int argc, char** argv) {
   CLI::App app{"fluid-ranks-check"};
   std::string geometry_name, out_file, dx;
   int steps = 10;
-  bool serial = false, capsule = false, round_robin = false;
+  bool serial = false, capsule = false, round_robin = false, storage = false;
   app.add_option("geometry", geometry_name)->required();
   app.add_option("--steps", steps);
   app.add_option("--out", out_file)->required();
@@ -57,6 +92,7 @@ int run(int argc, char** argv) {
   app.add_flag("--serial", serial);
   app.add_flag("--capsule", capsule);
   app.add_flag("--round-robin", round_robin, "fluid brick b on rank b mod N, not the balanced decomposition");
+  app.add_flag("--storage", storage, "check each rank's population storage against its share and halo");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -95,6 +131,7 @@ int run(int argc, char** argv) {
     solver->set_equilibrium(cell, params.rho0 * (1 + 1e-3 * wave(0.7, 1.3, 0.4)),
                             {1e-3 * wave(0.5, 0.9, 1.7), 1e-3 * wave(1.1, 0.3, 0.8), 1e-3 * wave(0.2, 1.9, 0.6)});
   }
+  const std::size_t whole_bytes = solver->storage().population_bytes;  // one process's
   std::unique_ptr<FluidRanks> ranks;
   if (!serial) {
     std::vector<int> owner;  // round robin: nearly every link of every brick crosses ranks
@@ -148,21 +185,40 @@ int run(int argc, char** argv) {
       solver->force_field().clear();
     }
   }
-  if (ranks) ranks->gather_all();
-  if (rank == 0) {
+  std::vector<double> states, velocity, density;
+  // The stability check's worst cell (on several ranks the reduction over them): its Mach number
+  // and index. Mutation run (docs/fluid.md): FluidRanks::worst_cell() returning each rank's own
+  // worst cell, without the MPI_Allreduce, fails 7 of the 8 cases (not the pillar channel, whose
+  // worst cell rank 0 owns on 2, 3 and 4 ranks).
+  const WorstCell worst = ranks ? ranks->worst_cell() : solver->worst_cell();
+  if (ranks) {
+    states = ranks->gather_states();
+    FluidRanks::Fields fields = ranks->gather_fields();
+    velocity = std::move(fields.velocity);
+    density = std::move(fields.density);
+  } else {
     std::vector<std::uint32_t> slots;
     const std::span<const double> f = solver->populations();
     for (std::int32_t cell : solver->fluid_slots()) {
       solver->state_slots(cell, slots);
-      for (std::uint32_t i : slots) record.push_back(f[i]);
+      for (std::uint32_t i : slots) states.push_back(f[i]);
     }
-    append(record, solver->velocity_field());
-    append(record, solver->density_field());
+    velocity = solver->velocity_field();
+    density = solver->density_field();
+  }
+  if (rank == 0) {
+    record.insert(record.end(), {worst.mach, double(worst.index), double(worst.not_finite)});
+    append(record, states);
+    append(record, velocity);
+    append(record, density);
     std::ofstream out(out_file, std::ios::binary);
     out.write(reinterpret_cast<const char*>(record.data()), static_cast<std::streamsize>(record.size() * sizeof(double)));
     if (!out) throw Error("fluid-ranks-check: cannot write " + out_file, "check the directory");
-    std::printf("fluid-ranks-check: %zu values to %s, mass %.17g\n", record.size(), out_file.c_str(), solver->total_mass());
+    double mass = 0;
+    for (double v : states) mass += v;
+    std::printf("fluid-ranks-check: %zu values to %s, mass %.17g\n", record.size(), out_file.c_str(), mass);
   }
+  if (storage && ranks) return check_storage(*solver, whole_bytes, ranks->decomposition(), rank, size);
   return 0;
 }
 

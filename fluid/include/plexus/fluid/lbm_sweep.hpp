@@ -137,7 +137,7 @@ struct Sweep {
 
 
 struct BlockForce {
-  const double* field;  // 3 per slot (ForceField::g), zero where untouched
+  const double* field;  // 3 per lane of the brick (ForceField::g from the brick's lane 0), zero where untouched
   double body[3];
 };
 
@@ -224,7 +224,7 @@ template <class L, Collision C, Forcing F, bool Even, int A>
     for (int a = 0; a < 3; ++a) g[a] = Lanes{} + force.body[a];
   if constexpr (F == Forcing::Field)
     for (int a = 0; a < 3; ++a)
-      for (int l = 0; l < lanes; ++l) g[a][l] = force.body[a] + force.field[3 * (own + l) + a];
+      for (int l = 0; l < lanes; ++l) g[a][l] = force.body[a] + force.field[3 * l + a];
   collide_block<L, C, F>(p, r, g, force.body);
   const auto to = [&](auto i) -> double* {
     constexpr int ca = L::c[i][A], cb = L::c[i][(A + 1) % 3], cc = L::c[i][(A + 2) % 3];

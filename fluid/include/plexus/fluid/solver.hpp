@@ -48,10 +48,27 @@ struct StorageReport {
   std::size_t scalar_links = 0, moving_links = 0;  // copied after the sweep: periodic; with a delta
   std::size_t bounce_links = 0, wall_bricks = 0;   // bounce-back closed in the kernel, in so many bricks
   std::size_t outlet_cells = 0;
+  std::size_t held_bricks = 0;       // bricks of populations this solver holds (all stored ones, or a rank's)
+  std::size_t population_bytes = 0;  // the populations' array (populations().size() * 8)
 };
 
-// Distributed memory (docs/fluid.md, "Running the fluid on several ranks"). Every rank holds the
-// whole brick storage (the same slots as one process) and sweeps the fluid bricks it owns; a step
+// The worst fluid cell of check_stability(): the first non-finite one, else the largest Mach
+// number, ties to the lower index; on several ranks the worst of the ranks' worst (FluidRanks).
+struct WorstCell {
+  double mach = 0;
+  std::uint64_t index = UINT64_MAX;  // into fluid_slots()
+  bool not_finite = false;
+  static WorstCell worse(const WorstCell& a, const WorstCell& b) {
+    if (a.not_finite != b.not_finite) return a.not_finite ? a : b;
+    if (!a.not_finite && a.mach != b.mach) return a.mach > b.mach ? a : b;
+    return a.index < b.index ? a : b;
+  }
+};
+
+// Distributed memory (docs/fluid.md, "Running the fluid on several ranks"). Every rank builds the
+// same solver (the same bricks, slots and cell ids as one process); distribute() then keeps only
+// the populations of the bricks the rank holds (its fluid bricks and their ghost layer) and the
+// rank sweeps the fluid bricks it owns. Plan indices are indices of the whole storage; a step
 // is three phases (the sweep with the bounce-back links, the periodic links, the outlet), and
 // between two phases some populations one rank wrote are read by another. The plan lists them.
 // Phase p of a two-step cycle: 3 * (steps_done() % 2) + {0 sweep, 1 periodic links, 2 outlet}.
@@ -118,6 +135,10 @@ class FluidSolver {
 
   // NaN or local |u|/c_s above FluidParams::mach_limit anywhere: the worst cell, else nothing.
   virtual std::optional<Instability> check_stability() const = 0;
+  // The same in two halves, for several ranks: this solver's worst cell (on a distributed
+  // solver: of the cells it owns), and what check_stability() reports for a worst cell.
+  virtual WorstCell worst_cell() const;
+  virtual std::optional<Instability> instability(const WorstCell& worst) const;
 
   // Checkpoints: the raw populations in storage order (their meaning depends on the parity
   // of steps_done()); restore() takes them back with the step count, bit-exactly.
@@ -130,15 +151,31 @@ class FluidSolver {
   virtual std::vector<BrickWeight> fluid_bricks() const;
   // The plan for `owner` (one rank per fluid brick, from decompose_bricks).
   virtual HaloPlan halo_plan(std::span<const int> owner, int ranks) const;
-  // From now on step() sweeps only the bricks with owner == rank (and their links and outlet
-  // cells) and calls exchange->exchange() after each phase. The populations a rank does not own
-  // are then stale outside the plan: the moments of a cell are right on its owner only, until
-  // the owners send state_slots() to whoever reads them (gather for output, interpolation).
+  // The bricks (storage numbers, ascending) each rank holds once distributed: the 27 bricks
+  // around each of its fluid bricks (the sweep loads whole bricks of the rows it streams with)
+  // and the brick of every population it reads or writes in any phase (the far side of a
+  // periodic link along the brick axis). The ones it does not own are its ghost layer.
+  virtual std::vector<std::vector<std::uint32_t>> held_bricks(std::span<const int> owner, int ranks) const;
+  // From now on the solver holds only the populations of held_bricks(owner)[rank] (populations()
+  // shrinks to them), step() sweeps only the bricks with owner == rank (and their links and
+  // outlet cells) and calls exchange->exchange() after each phase, with indices into the held
+  // populations (stored_index). The populations a rank does not own are stale outside the plan:
+  // the moments of a cell are right on its owner only, elsewhere only after hold_velocity().
   virtual void distribute(std::span<const int> owner, int rank, HaloExchange* exchange);
   // The fluid brick (index into fluid_bricks()) holding a fluid cell.
   virtual std::size_t brick_of(std::int32_t cell) const;
-  // The L::q population indices the next step reads for the fluid cell: its state.
+  // The L::q population indices (of the whole storage) the next step reads for the fluid cell: its state.
   virtual void state_slots(std::int32_t cell, std::vector<std::uint32_t>& out) const;
+  // An index of the whole storage (HaloPlan, state_slots) into populations(): itself until
+  // distribute(), then into the held bricks (the population must be in one).
+  virtual std::size_t stored_index(std::size_t whole) const;
+  // A distributed solver's velocity() of a cell it does not own, as its owner computed it after
+  // this step (FluidRanks::gather); forgotten at the next step.
+  virtual void hold_velocity(std::int32_t cell, const std::array<double, 3>& u);
+  // The populations of the whole storage, as a checkpoint holds them, from the state of every
+  // fluid cell (L::q values each, in fluid_slots() order, as state_slots() lists them); the rest
+  // state in every other slot (no step reads those before writing them).
+  virtual std::vector<double> whole_populations(std::span<const double> states) const;
   virtual std::span<double> mutable_populations();
   // The fluid cells' slots in storage order (as fluid_index() holds them).
   virtual std::span<const std::int32_t> fluid_slots() const;

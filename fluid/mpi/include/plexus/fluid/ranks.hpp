@@ -1,9 +1,10 @@
 // The fluid solver on the ranks of an MPI communicator (docs/fluid.md, "Running the fluid on
 // several ranks"). Every rank builds the same solver from the same geometry; FluidRanks then
 // decomposes its fluid bricks by fluid cells (partition.hpp), computes the halo plan (solver.hpp)
-// and hands the solver this rank's share and an MPI halo exchange: from then on step() on every
-// rank, in lockstep, is the single-process step, bit for bit. Constructing, gathering and
-// sharing are collective: every rank calls them in the same order with the same arguments.
+// and hands the solver this rank's share and an MPI halo exchange: the solver keeps only the
+// populations of its bricks and their ghost layer, and from then on step() on every rank, in
+// lockstep, is the single-process step, bit for bit. Constructing, gathering and reducing are
+// collective: every rank calls them in the same order with the same arguments.
 #pragma once
 #include <mpi.h>
 
@@ -24,6 +25,8 @@ class MpiHaloExchange final : public HaloExchange {
  public:
   MpiHaloExchange(MPI_Comm comm, const HaloPlan& plan);
   void exchange(int phase, double* populations) override;
+  // The plan's indices (of the whole storage) into the solver's held populations, once distributed.
+  void hold(const FluidSolver& solver);
   std::size_t bytes_sent_per_step() const { return bytes_per_cycle_ / 2; }  // this rank
   double seconds_in_exchange() const { return seconds_; }                  // this rank, so far
 
@@ -40,6 +43,10 @@ class MpiHaloExchange final : public HaloExchange {
   double seconds_ = 0;
 };
 
+// root's populations and step count to every rank, before FluidRanks distributes the solver
+// (a restored or spun-up start on root).
+void broadcast_populations(MPI_Comm comm, FluidSolver& solver, int root = 0);
+
 class FluidRanks {
  public:
   // owner: one rank per fluid brick to use instead of decompose_bricks() (tests: any
@@ -51,19 +58,28 @@ class FluidRanks {
   std::size_t halo_populations_per_step() const { return halo_per_step_; }  // all ranks
   const MpiHaloExchange& halo() const { return halo_; }
 
-  // The owners of `cells` (the same list on every rank) send their state (state_slots) to root,
-  // whose copies of these cells are then current: its moments of them are the single process's.
+  // The owners of `cells` (the same list on every rank) send root their velocities, which root
+  // then holds (FluidSolver::hold_velocity): its velocity() of them is the single process's
+  // (the interpolation after a step reads the cells the forces were spread to).
   void gather(std::span<const std::int32_t> cells, int root = 0);
-  // Every fluid cell to root (output, checkpoints, the stability check).
-  void gather_all(int root = 0) { gather(solver_.fluid_slots(), root); }
-  // root's populations to every rank (after a restore on root): with the step count.
-  void broadcast_populations(int root = 0);
+  // The dense velocity and density fields of the whole box (FluidSolver::velocity_field,
+  // density_field) on root, from every cell's owner; empty elsewhere. For output.
+  struct Fields {
+    std::vector<double> velocity, density;
+  };
+  Fields gather_fields(int root = 0);
+  // Every fluid cell's state (the state_slots values, fluid_slots order) on root; empty elsewhere.
+  // FluidSolver::whole_populations() makes a checkpoint of it.
+  std::vector<double> gather_states(int root = 0);
+  // The worst cell of every rank's worst_cell() (MPI_Allreduce), on every rank.
+  WorstCell worst_cell();
 
  private:
-  // The state values of the cells of `cells` that `owner` owns, in list order.
-  void pack(std::span<const std::int32_t> cells, int owner, std::vector<double>& out) const;
-  void unpack(std::span<const std::int32_t> cells, int owner, const double* in);
-  std::size_t owned_count(std::span<const std::int32_t> cells, int owner) const;
+  // root: `per_cell` values of each cell of `cells`, in list order, each computed by its owner
+  // with value(cell, out); other ranks send theirs and get nothing back.
+  template <class Value>
+  std::vector<double> gather_values(std::span<const std::int32_t> cells, std::size_t per_cell, int root, Value&& value);
+  int owner_of(std::int32_t cell) const { return decomposition_.owner[solver_.brick_of(cell)]; }
 
   MPI_Comm comm_;
   FluidSolver& solver_;
@@ -72,8 +88,7 @@ class FluidRanks {
   HaloPlan plan_;
   std::size_t halo_per_step_ = 0;
   MpiHaloExchange halo_;
-  std::vector<std::uint32_t> slots_;  // scratch for state_slots
-  std::size_t q_ = 0;                 // populations per cell
+  std::size_t q_ = 0;  // populations per cell
 };
 
 }  // namespace plexus::fluid
