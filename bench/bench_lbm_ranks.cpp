@@ -6,6 +6,8 @@
 // staggered pillars between y walls), D3Q27 BGK, tau 0.8, no force. Each repetition: S steps
 // (even) between two barriers; MLUPS = fluid cells x S / wall time; the median and best of K.
 // Communication: the largest rank's seconds in MpiHaloExchange::exchange over its wall time.
+// Memory: the largest rank's populations (StorageReport::population_bytes) against one process's,
+// and its resident and peak resident set (VmRSS, VmHWM of /proc/self/status) after the run.
 #include <mpi.h>
 
 #include <algorithm>
@@ -13,6 +15,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <memory>
 #include <string>
 #include <vector>
@@ -50,6 +53,14 @@ Geometry pillar_box(int n) {
   return g;
 }
 
+// A line "Name:   1234 kB" of /proc/self/status, in MiB (0 where there is none).
+double status_mib(const char* name) {
+  std::ifstream in("/proc/self/status");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind(name, 0) == 0) return std::atof(line.c_str() + std::strlen(name) + 1) / 1024;
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -69,6 +80,7 @@ int main(int argc, char** argv) {
   FluidParams p;
   p.tau = 0.8;
   auto solver = make_solver(geo, p);
+  const std::uint64_t whole_bytes = solver->storage().population_bytes;
   std::unique_ptr<FluidRanks> ranks;
   if (size > 1) ranks = std::make_unique<FluidRanks>(MPI_COMM_WORLD, *solver);
   for (int s = 0; s < 4; ++s) solver->step();  // warm-up: first touch, huge pages
@@ -88,6 +100,9 @@ int main(int argc, char** argv) {
   MPI_Reduce(&exchange, &most, 1, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
   std::uint64_t bytes = ranks ? ranks->halo().bytes_sent_per_step() : 0, all = 0;
   MPI_Reduce(&bytes, &all, 1, MPI_UINT64_T, MPI_SUM, 0, MPI_COMM_WORLD);
+  const double memory[3] = {solver->storage().population_bytes / 1048576.0, status_mib("VmRSS"), status_mib("VmHWM")};
+  double largest[3];
+  MPI_Reduce(memory, largest, 3, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
   if (rank == 0) {
     std::sort(rates.begin(), rates.end());
     std::printf("%d rank(s) x %d thread(s), %s %d^3 (%zu fluid cells), D3Q27 BGK, %d x %d steps: MLUPS median %.1f "
@@ -98,6 +113,9 @@ int main(int argc, char** argv) {
     if (ranks)
       std::printf("  imbalance %.2f %%, %zu halo populations per step\n", 100 * ranks->decomposition().imbalance(),
                   ranks->halo_populations_per_step());
+    std::printf("  memory of the largest rank: populations %.1f MiB (one process %.1f MiB: %.3f), resident %.1f MiB, "
+                "peak resident %.1f MiB\n",
+                largest[0], whole_bytes / 1048576.0, largest[0] * 1048576.0 / double(whole_bytes), largest[1], largest[2]);
   }
   MPI_Finalize();
   return 0;

@@ -302,6 +302,33 @@ void print_fluid_ranks(const fluid::Geometry& g, const fluid::FluidParams& param
               *std::max_element(d.cells_per_rank.begin(), d.cells_per_rank.end()), 100 * d.imbalance(), halo,
               8.0 * halo / 1024, 100.0 * halo / (double(q) * solver->fluid_cells()), q * solver->fluid_cells(),
               8.0 * most / 1024, messages);
+  // The populations each rank holds once distributed: its bricks and their ghost layer
+  // (FluidSolver::held_bricks), each array padded by 16 slots as one process's.
+  const std::vector<std::vector<std::uint32_t>> held = solver->held_bricks(d.owner, ranks);
+  std::vector<std::size_t> owned(static_cast<std::size_t>(ranks), 0);
+  for (int r : d.owner) ++owned[static_cast<std::size_t>(r)];
+  const fluid::StorageReport whole = solver->storage();
+  const double mib = 1024.0 * 1024.0, brick_bytes = 8.0 * double(q) * 8;
+  std::size_t fewest = SIZE_MAX, most_held = 0, least_ghost = SIZE_MAX, most_ghost = 0;
+  for (int r = 0; r < ranks; ++r) {
+    fewest = std::min(fewest, held[r].size());
+    most_held = std::max(most_held, held[r].size());
+    least_ghost = std::min(least_ghost, held[r].size() - owned[r]);
+    most_ghost = std::max(most_ghost, held[r].size() - owned[r]);
+  }
+  const auto bytes = [&](std::size_t bricks) { return brick_bytes * double(bricks + 2); };  // + 16 slots of padding
+  // Not divided yet: ForceField (3 doubles and a flag a stored slot), the solid mask and
+  // fluid_index() (1 + 4 bytes a cell of the box).
+  // The ghost layer counts every held brick the rank does not own: the other ranks' fluid bricks
+  // across its cuts, and the solid and outside bricks around its own, which one process stores too.
+  std::printf("             populations a rank %.2f to %.2f MiB (one process %.2f MiB: %.3f to %.3f of it, 1/%d = %.3f), "
+              "the ghost layer (bricks held, not owned) %zu to %zu bricks (%.3f to %.3f)\n"
+              "             held whole on every rank: the force field %.2f MiB, the geometry and cell maps %.2f MiB\n",
+              bytes(fewest) / mib, bytes(most_held) / mib, double(whole.population_bytes) / mib,
+              bytes(fewest) / double(whole.population_bytes), bytes(most_held) / double(whole.population_bytes), ranks,
+              1.0 / ranks, least_ghost, most_ghost, brick_bytes * double(least_ghost) / double(whole.population_bytes),
+              brick_bytes * double(most_ghost) / double(whole.population_bytes),
+              25.0 * 8 * double(whole.held_bricks) / mib, 5.0 * double(g.cell_count()) / mib);
 }
 
 // Prints what the scene runs at and refuses what cannot run; `exchange_interval` (if given)
