@@ -315,12 +315,13 @@ class FluidParticipant {
   }
 
   void checkpoint(const protocol::Message& msg) {
-    const fs::path path = fs::path(protocol::read_directory(msg)) / "fluid.h5";
+    const fs::path dir = protocol::read_directory(msg);
+    if (team_.several())  // a file of each rank's cells, all in the manifest (docs/fluid.md)
+      return link_.send(protocol::make_checkpoint_done(
+          msg.header.step, team_.checkpoint(dir.string(), static_cast<std::int64_t>(msg.header.step))));
+    const fs::path path = dir / "fluid.h5";
     io::CheckpointWriter w(path);
-    // On several ranks gathered from every cell's owner: the rest state in the slots no step reads.
-    std::vector<double> gathered;
-    std::span<const double> f = solver_->populations();
-    if (team_.several()) f = gathered = team_.checkpoint_populations(*solver_);
+    const auto f = solver_->populations();
     w.write("populations", f, {f.size()});
     w.set_attribute("steps_done", static_cast<std::int64_t>(solver_->steps_done()));
     w.set_attribute("step", static_cast<std::int64_t>(msg.header.step));
@@ -353,11 +354,59 @@ class FluidParticipant {
   }
 
   void restore(const fs::path& dir) {
+    if (!fs::exists(dir / "fluid.h5") && fs::exists(dir / fluid::FluidTeam::checkpoint_file(0)))
+      return restore_rank_files(dir);
     io::CheckpointReader r(dir / "fluid.h5");
     const auto f = r.read_float64("populations", {solver_->populations().size()});
     refuse_non_finite(dir / "fluid.h5", f);
     solver_->restore(f, r.int64_attribute("steps_done"));
     restart_step_ = r.int64_attribute("step");
+  }
+
+  // A checkpoint of several ranks (FluidTeam::checkpoint): every rank file's cells into the whole
+  // storage, so that any rank count restarts it (rank 0 then shares it out as after fluid.h5).
+  void restore_rank_files(const fs::path& dir) {
+    const std::size_t cells = solver_->fluid_cells();
+    std::vector<std::uint32_t> slots;
+    solver_->state_slots(solver_->fluid_slots().front(), slots);
+    const std::size_t q = slots.size();
+    std::vector<double> states(q * cells);
+    std::vector<std::uint8_t> seen(cells, 0);
+    std::int64_t ranks = 1, steps_done = 0, step = 0;
+    for (std::int64_t r = 0; r < ranks; ++r) {
+      const fs::path file = dir / fluid::FluidTeam::checkpoint_file(static_cast<int>(r));
+      if (!fs::exists(file)) fail(file.string() + " is missing: the checkpoint holds " + std::to_string(ranks) + " fluid rank files",
+                                  "restart from a complete checkpoint");
+      const io::CheckpointReader in(file);
+      if (r == 0) {
+        ranks = in.int64_attribute("ranks");
+        steps_done = in.int64_attribute("steps_done");
+        step = in.int64_attribute("step");
+      }
+      if (in.int64_attribute("ranks") != ranks || in.int64_attribute("steps_done") != steps_done ||
+          in.int64_attribute("fluid_cells") != static_cast<std::int64_t>(cells))
+        fail(file.string() + " belongs to another checkpoint or geometry (ranks, steps_done or fluid_cells differ from " +
+                 fluid::FluidTeam::checkpoint_file(0) + "'s and the scene's)",
+             "restart from a complete checkpoint of this scene");
+      const std::vector<std::size_t> shape = in.shape("cells");
+      if (shape.size() != 1) fail(file.string() + ": 'cells' is not a list", "restart from an intact checkpoint");
+      const std::vector<std::int64_t> k = in.read_int64("cells", shape);
+      const std::vector<double> s = in.read_float64("states", {k.size(), q});
+      refuse_non_finite(file, s);
+      for (std::size_t j = 0; j < k.size(); ++j) {
+        if (k[j] < 0 || k[j] >= static_cast<std::int64_t>(cells) || seen[k[j]])
+          fail(file.string() + ": cell " + std::to_string(k[j]) + " is outside the lattice or in two rank files",
+               "restart from an intact checkpoint");
+        seen[k[j]] = 1;
+        std::copy_n(s.begin() + j * q, q, states.begin() + k[j] * q);
+      }
+    }
+    if (const auto missing = std::count(seen.begin(), seen.end(), 0))
+      fail(dir.string() + ": the fluid rank files hold " + std::to_string(cells - missing) + " of " +
+               std::to_string(cells) + " fluid cells",
+           "restart from a complete checkpoint");
+    solver_->restore(solver_->whole_populations(states), steps_done);
+    restart_step_ = step;
   }
 
   // Membrane nodes whose nearest lattice cell is solid (contact.hpp), checked at every step: the

@@ -9,6 +9,7 @@
 #include <type_traits>
 
 #include "plexus/common/error.hpp"
+#include "plexus/io/checkpoint.hpp"
 
 namespace plexus::fluid {
 
@@ -123,7 +124,14 @@ void FluidTeam::follow() {
         solver.force_field().clear();  // rank 0 clears after its interpolation
         break;
       case op_fields: ranks_->gather_fields(); break;
-      case op_states: ranks_->gather_states(); break;
+      case op_checkpoint: {
+        std::vector<char> dir;
+        std::int64_t step = 0;
+        broadcast_vector(dir, comm_);
+        broadcast_value(step, comm_);
+        write_checkpoint(std::string(dir.begin(), dir.end()), step);
+        break;
+      }
       case op_finish: return;
       default:
         throw Error("plexus-fluid rank " + std::to_string(rank_) + ": unknown command " + std::to_string(op) +
@@ -168,13 +176,32 @@ FluidTeam::Fields FluidTeam::fields(const FluidSolver& solver, bool velocity, bo
   return {std::move(f.velocity), std::move(f.density)};
 }
 
-std::vector<double> FluidTeam::checkpoint_populations(const FluidSolver& solver) {
-  if (!several()) {
-    const std::span<const double> f = solver.populations();
-    return {f.begin(), f.end()};
-  }
-  command(op_states);
-  return solver.whole_populations(ranks_->gather_states());
+std::vector<std::string> FluidTeam::checkpoint(const std::string& dir, std::int64_t step) {
+  command(op_checkpoint);
+  std::vector<char> d(dir.begin(), dir.end());
+  broadcast_vector(d, comm_);
+  broadcast_value(step, comm_);
+  write_checkpoint(dir, step);
+  std::vector<std::string> files;
+  for (int r = 0; r < size_; ++r) files.push_back(checkpoint_file(r));
+  return files;
+}
+
+// A rank that cannot write throws, and run_ranks() aborts the job: the barrier is then never
+// passed and no CHECKPOINT_DONE names a missing file.
+void FluidTeam::write_checkpoint(const std::string& dir, std::int64_t step) {
+  const FluidRanks::OwnedStates mine = ranks_->owned_states();
+  const FluidSolver& solver = ranks_->solver();
+  io::CheckpointWriter w(std::filesystem::path(dir) / checkpoint_file(rank_));
+  w.write("cells", std::span<const std::int64_t>(mine.cells), {mine.cells.size()});
+  w.write("states", std::span<const double>(mine.states), {mine.cells.size(), ranks_->populations_per_cell()});
+  w.set_attribute("steps_done", static_cast<std::int64_t>(solver.steps_done()));
+  w.set_attribute("step", step);
+  w.set_attribute("rank", static_cast<std::int64_t>(rank_));
+  w.set_attribute("ranks", static_cast<std::int64_t>(size_));
+  w.set_attribute("fluid_cells", static_cast<std::int64_t>(solver.fluid_cells()));
+  w.commit();
+  MPI_Barrier(comm_);
 }
 
 void FluidTeam::finish() {
@@ -242,10 +269,8 @@ std::optional<Instability> FluidTeam::check_stability(const FluidSolver& solver)
 FluidTeam::Fields FluidTeam::fields(const FluidSolver& solver, bool velocity, bool density) {
   return one_rank_fields(solver, velocity, density);
 }
-std::vector<double> FluidTeam::checkpoint_populations(const FluidSolver& solver) {
-  const std::span<const double> f = solver.populations();
-  return {f.begin(), f.end()};
-}
+std::vector<std::string> FluidTeam::checkpoint(const std::string&, std::int64_t) { return {}; }
+void FluidTeam::write_checkpoint(const std::string&, std::int64_t) {}
 void FluidTeam::finish() {}
 void FluidTeam::command(Op) {}
 std::string FluidTeam::summary() const { return "fluid: 1 rank\n"; }

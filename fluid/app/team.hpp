@@ -91,8 +91,11 @@ class FluidTeam {
     std::vector<double> velocity, density;
   };
   Fields fields(const FluidSolver& solver, bool velocity, bool density);
-  // Rank 0 of several: the populations of the whole storage, as one process checkpoints them.
-  std::vector<double> checkpoint_populations(const FluidSolver& solver);
+  // Rank 0 of several: every rank writes the states of its cells to dir/checkpoint_file(rank)
+  // (datasets `cells`, indices into fluid_slots(), and `states`; attributes steps_done, step,
+  // rank, ranks, fluid_cells); returns the files' names once all are written.
+  std::vector<std::string> checkpoint(const std::string& dir, std::int64_t step);
+  static std::string checkpoint_file(int rank) { return "fluid_r" + std::to_string(rank) + ".h5"; }
   // Rank 0: the followers finish (BYE, or rank 0 leaves on an error).
   void finish();
 
@@ -100,10 +103,11 @@ class FluidTeam {
   std::string summary() const;
 
  private:
-  enum Op : int { op_spread = 1, op_step, op_fields, op_states, op_finish };
+  enum Op : int { op_spread = 1, op_step, op_fields, op_checkpoint, op_finish };
   void command(Op op);
   int next_command();
   void step_here(FluidSolver& solver, int check_interval);
+  void write_checkpoint(const std::string& dir, std::int64_t step);
   int rank_ = 0, size_ = 1;
 #ifdef PLEXUS_HAVE_MPI
   MPI_Comm comm_ = MPI_COMM_NULL;

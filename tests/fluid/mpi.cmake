@@ -61,7 +61,7 @@ if(PLEXUS_MPI AND "coupler" IN_LIST PLEXUS_COMPONENTS AND "membrane" IN_LIST PLE
            COMMAND ${CMAKE_COMMAND} -DPLEXUS=$<TARGET_FILE:plexus> -DPYTHON=/usr/bin/python3
                    -DSCENE=${PROJECT_SOURCE_DIR}/configs/capsule_shear.toml
                    "-DREPLACE=steps = 1200=>steps = 200,every = 600=>every = 100"
-                   -DRANKS=2\;3\;4 -DRESTART_RANKS=2\;1 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/fluid_ranks_plexus_run_capsule
+                   -DRANKS=3\;4\;2 -DRESTART_RANKS=2\;1 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/fluid_ranks_plexus_run_capsule
                    -P ${CMAKE_CURRENT_LIST_DIR}/ranks/plexus_run.cmake)
   add_test(NAME fluid_ranks_plexus_run_channel
            COMMAND ${CMAKE_COMMAND} -DPLEXUS=$<TARGET_FILE:plexus> -DPYTHON=/usr/bin/python3

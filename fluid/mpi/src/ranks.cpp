@@ -180,6 +180,20 @@ std::vector<double> FluidRanks::gather_states(int root) {
   });
 }
 
+FluidRanks::OwnedStates FluidRanks::owned_states() const {
+  OwnedStates out;
+  const std::span<const std::int32_t> cells = solver_.fluid_slots();
+  const std::span<const double> f = solver_.populations();
+  std::vector<std::uint32_t> slots;
+  for (std::size_t k = 0; k < cells.size(); ++k)
+    if (owner_of(cells[k]) == rank_) {
+      out.cells.push_back(static_cast<std::int64_t>(k));
+      solver_.state_slots(cells[k], slots);
+      for (std::uint32_t s : slots) out.states.push_back(f[solver_.stored_index(s)]);
+    }
+  return out;
+}
+
 namespace {
 void worse_cells(void* in, void* inout, int* count, MPI_Datatype*) {
   const auto* a = static_cast<const WorstCell*>(in);

@@ -172,7 +172,7 @@ class FluidSolver {
   // A distributed solver's velocity() of a cell it does not own, as its owner computed it after
   // this step (FluidRanks::gather); forgotten at the next step.
   virtual void hold_velocity(std::int32_t cell, const std::array<double, 3>& u);
-  // The populations of the whole storage, as a checkpoint holds them, from the state of every
+  // The populations of the whole storage, as one process's fluid.h5 holds them, from the state of every
   // fluid cell (L::q values each, in fluid_slots() order, as state_slots() lists them); the rest
   // state in every other slot (no step reads those before writing them).
   virtual std::vector<double> whole_populations(std::span<const double> states) const;

@@ -57,6 +57,7 @@ class FluidRanks {
   const Decomposition& decomposition() const { return decomposition_; }
   std::size_t halo_populations_per_step() const { return halo_per_step_; }  // all ranks
   const MpiHaloExchange& halo() const { return halo_; }
+  const FluidSolver& solver() const { return solver_; }
 
   // The owners of `cells` (the same list on every rank) send root their velocities, which root
   // then holds (FluidSolver::hold_velocity): its velocity() of them is the single process's
@@ -69,10 +70,17 @@ class FluidRanks {
   };
   Fields gather_fields(int root = 0);
   // Every fluid cell's state (the state_slots values, fluid_slots order) on root; empty elsewhere.
-  // FluidSolver::whole_populations() makes a checkpoint of it.
   std::vector<double> gather_states(int root = 0);
   // The worst cell of every rank's worst_cell() (MPI_Allreduce), on every rank.
   WorstCell worst_cell();
+  // This rank's cells (indices into fluid_slots(), ascending) and their states (populations_per_cell()
+  // values each, in that order): its file of a checkpoint.
+  struct OwnedStates {
+    std::vector<std::int64_t> cells;
+    std::vector<double> states;
+  };
+  OwnedStates owned_states() const;
+  std::size_t populations_per_cell() const { return q_; }
 
  private:
   // root: `per_cell` values of each cell of `cells`, in list order, each computed by its owner
