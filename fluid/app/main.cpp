@@ -252,7 +252,7 @@ class FluidParticipant {
       team_.step(*solver_);  // on several ranks: then the cells read below are here
       // Checked before the velocities go out, so that a blow-up stops the step it happened in.
       if (solver_->steps_done() % stability_interval == 0)
-        if (auto bad = solver_->check_stability()) {
+        if (auto bad = team_.check_stability(*solver_)) {
           write_fields(series(fs::path(link_.run_directory()) / "instability", false),
                        msg.header.step + 1, msg.header.time + msg.header.dt);
           fail(bad->message(), bad->fix);
@@ -309,17 +309,18 @@ class FluidParticipant {
 
   std::vector<std::string> write_fields(io::FluidSeriesWriter& writer, std::uint64_t step, double time) {
     std::vector<io::NodeField> fields;
-    std::vector<double> velocity, pressure;
     const auto want = [&](const char* f) { return std::find(fields_.begin(), fields_.end(), f) != fields_.end(); };
+    fluid::FluidTeam::Fields moments;
+    if (want("velocity") || want("pressure")) moments = team_.fields(*solver_, want("velocity"), want("pressure"));
+    std::vector<double>& velocity = moments.velocity;
+    std::vector<double>& pressure = moments.density;
     if (want("velocity")) {
-      velocity = solver_->velocity_field();
       const double s = scene_.units.dx() / scene_.units.dt();
       for (double& u : velocity) u *= s;
       fields.push_back({"velocity", "m/s", 3, std::span<const double>(velocity)});
     }
     if (want("pressure")) {
       // p - p0 = c_s^2 (rho - rho0) (seed eq. 7), relative to the reference pressure.
-      pressure = solver_->density_field();
       const double s = scene_.units.scale(dim::pressure);
       for (std::size_t i = 0; i < pressure.size(); ++i)
         pressure[i] = geometry_.solid[i] ? 0.0 : cs2 * (pressure[i] - scene_.params.rho0) * s;
@@ -331,7 +332,6 @@ class FluidParticipant {
 
   void output(const protocol::Message& msg) {
     const fs::path dir = protocol::read_directory(msg);
-    team_.gather_all();
     auto files = write_fields(series(dir, true), msg.header.step, msg.header.time);
     // walls.csv needs X_n. After a step the fluid holds X_{n-1} and u(X_{n-1}), and X_n =
     // X_{n-1} + u dt (the membrane's update, docs/protocol.md 4.2); before the first step of a
@@ -374,15 +374,22 @@ class FluidParticipant {
   }
 
   void checkpoint(const protocol::Message& msg) {
-    const fs::path path = fs::path(protocol::read_directory(msg)) / "fluid.h5";
+    const fs::path dir = protocol::read_directory(msg);
+    if (team_.several()) {  // a file of each rank's cells, all in the manifest (docs/fluid.md)
+      std::vector<std::string> files = team_.checkpoint(dir.string(), static_cast<std::int64_t>(msg.header.step));
+      if (owes_hold_forces()) {
+        io::CheckpointWriter w(dir / hold_file);
+        write_hold_forces(w);
+        w.commit();
+        files.push_back(hold_file);
+      }
+      return link_.send(protocol::make_checkpoint_done(msg.header.step, files));
+    }
+    const fs::path path = dir / "fluid.h5";
     io::CheckpointWriter w(path);
-    team_.gather_all();  // on several ranks: every cell's state here (the other slots are rewritten before a step reads them)
     const auto f = solver_->populations();
     w.write("populations", f, {f.size()});
-    // The direct forcing a held cell still owes the fluid ([contact] wall_gap), for a restart bit
-    // for bit the uninterrupted run.
-    for (const auto& [origin, p] : points_)
-      if (!p.hold_forces.empty()) w.write(hold_forces_name(origin), p.hold_forces, {p.hold_forces.size()});
+    write_hold_forces(w);
     w.set_attribute("steps_done", static_cast<std::int64_t>(solver_->steps_done()));
     w.set_attribute("step", static_cast<std::int64_t>(msg.header.step));
     w.commit();
@@ -414,14 +421,79 @@ class FluidParticipant {
   }
 
   void restore(const fs::path& dir) {
+    if (!fs::exists(dir / "fluid.h5") && fs::exists(dir / fluid::FluidTeam::checkpoint_file(0)))
+      return restore_rank_files(dir);
     io::CheckpointReader r(dir / "fluid.h5");
     const auto f = r.read_float64("populations", {solver_->populations().size()});
     refuse_non_finite(dir / "fluid.h5", f);
     solver_->restore(f, r.int64_attribute("steps_done"));
     restart_step_ = r.int64_attribute("step");
-    // A cell held at the checkpoint (one membrane role: the coupler plans membrane/0 alone).
+    read_hold_forces(r);
+  }
+
+  // The direct forcing a held cell still owes the fluid at a checkpoint ([contact] wall_gap): in
+  // fluid.h5, or beside the rank files in fluid_hold.h5, so that a restart is bit for bit the
+  // uninterrupted run. One membrane role: the coupler plans membrane/0 alone.
+  static constexpr const char* hold_file = "fluid_hold.h5";
+  bool owes_hold_forces() const {
+    for (const auto& [origin, p] : points_)
+      if (!p.hold_forces.empty()) return true;
+    return false;
+  }
+  void write_hold_forces(io::CheckpointWriter& w) const {
+    for (const auto& [origin, p] : points_)
+      if (!p.hold_forces.empty()) w.write(hold_forces_name(origin), p.hold_forces, {p.hold_forces.size()});
+  }
+  void read_hold_forces(const io::CheckpointReader& r) {
     if (scene_.wall_gap > 0 && r.contains(hold_forces_name("membrane/0")))
       points_["membrane/0"].hold_forces = r.read_float64(hold_forces_name("membrane/0"), {3 * cell_nodes_total_});
+  }
+
+  // A checkpoint of several ranks (FluidTeam::checkpoint): every rank file's cells into the whole
+  // storage, so that any rank count restarts it (rank 0 then shares it out as after fluid.h5).
+  void restore_rank_files(const fs::path& dir) {
+    const std::size_t cells = solver_->fluid_cells();
+    std::vector<std::uint32_t> slots;
+    solver_->state_slots(solver_->fluid_slots().front(), slots);
+    const std::size_t q = slots.size();
+    std::vector<double> states(q * cells);
+    std::vector<std::uint8_t> seen(cells, 0);
+    std::int64_t ranks = 1, steps_done = 0, step = 0;
+    for (std::int64_t r = 0; r < ranks; ++r) {
+      const fs::path file = dir / fluid::FluidTeam::checkpoint_file(static_cast<int>(r));
+      if (!fs::exists(file)) fail(file.string() + " is missing: the checkpoint holds " + std::to_string(ranks) + " fluid rank files",
+                                  "restart from a complete checkpoint");
+      const io::CheckpointReader in(file);
+      if (r == 0) {
+        ranks = in.int64_attribute("ranks");
+        steps_done = in.int64_attribute("steps_done");
+        step = in.int64_attribute("step");
+      }
+      if (in.int64_attribute("ranks") != ranks || in.int64_attribute("steps_done") != steps_done ||
+          in.int64_attribute("fluid_cells") != static_cast<std::int64_t>(cells))
+        fail(file.string() + " belongs to another checkpoint or geometry (ranks, steps_done or fluid_cells differ from " +
+                 fluid::FluidTeam::checkpoint_file(0) + "'s and the scene's)",
+             "restart from a complete checkpoint of this scene");
+      const std::vector<std::size_t> shape = in.shape("cells");
+      if (shape.size() != 1) fail(file.string() + ": 'cells' is not a list", "restart from an intact checkpoint");
+      const std::vector<std::int64_t> k = in.read_int64("cells", shape);
+      const std::vector<double> s = in.read_float64("states", {k.size(), q});
+      refuse_non_finite(file, s);
+      for (std::size_t j = 0; j < k.size(); ++j) {
+        if (k[j] < 0 || k[j] >= static_cast<std::int64_t>(cells) || seen[k[j]])
+          fail(file.string() + ": cell " + std::to_string(k[j]) + " is outside the lattice or in two rank files",
+               "restart from an intact checkpoint");
+        seen[k[j]] = 1;
+        std::copy_n(s.begin() + j * q, q, states.begin() + k[j] * q);
+      }
+    }
+    if (const auto missing = std::count(seen.begin(), seen.end(), 0))
+      fail(dir.string() + ": the fluid rank files hold " + std::to_string(cells - missing) + " of " +
+               std::to_string(cells) + " fluid cells",
+           "restart from a complete checkpoint");
+    solver_->restore(solver_->whole_populations(states), steps_done);
+    restart_step_ = step;
+    if (fs::exists(dir / hold_file)) read_hold_forces(io::CheckpointReader(dir / hold_file));
   }
 
   // Membrane nodes whose nearest lattice cell is solid (contact.hpp), checked at every step: the

@@ -9,8 +9,18 @@
 #include <type_traits>
 
 #include "plexus/common/error.hpp"
+#include "plexus/io/checkpoint.hpp"
 
 namespace plexus::fluid {
+
+namespace {
+FluidTeam::Fields one_rank_fields(const FluidSolver& solver, bool velocity, bool density) {
+  FluidTeam::Fields f;
+  if (velocity) f.velocity = solver.velocity_field();
+  if (density) f.density = solver.density_field();
+  return f;
+}
+}  // namespace
 
 #ifdef PLEXUS_HAVE_MPI
 namespace {
@@ -87,8 +97,8 @@ void FluidTeam::start(const Geometry& geometry, const FluidParams& params, Delta
   kernel_ = kernel;
   broadcast_geometry(g, p, kernel_, comm_);
   broadcast_value(check_interval_, comm_);
+  broadcast_populations(comm_, solver);
   ranks_ = std::make_unique<FluidRanks>(comm_, solver);
-  ranks_->broadcast_populations();
 }
 
 void FluidTeam::follow() {
@@ -98,8 +108,8 @@ void FluidTeam::follow() {
   broadcast_value(check_interval_, comm_);
   own_solver_ = make_solver(g, p);
   FluidSolver& solver = *own_solver_;
+  broadcast_populations(comm_, solver);
   ranks_ = std::make_unique<FluidRanks>(comm_, solver);
-  ranks_->broadcast_populations();
   std::vector<double> positions, forces;
   for (;;) {
     const int op = next_command();
@@ -113,7 +123,15 @@ void FluidTeam::follow() {
         step_here(solver, check_interval_);
         solver.force_field().clear();  // rank 0 clears after its interpolation
         break;
-      case op_gather: ranks_->gather_all(); break;
+      case op_fields: ranks_->gather_fields(); break;
+      case op_checkpoint: {
+        std::vector<char> dir;
+        std::int64_t step = 0;
+        broadcast_vector(dir, comm_);
+        broadcast_value(step, comm_);
+        write_checkpoint(std::string(dir.begin(), dir.end()), step);
+        break;
+      }
       case op_finish: return;
       default:
         throw Error("plexus-fluid rank " + std::to_string(rank_) + ": unknown command " + std::to_string(op) +
@@ -142,14 +160,48 @@ void FluidTeam::step(FluidSolver& solver) {
 
 void FluidTeam::step_here(FluidSolver& solver, int check_interval) {
   solver.step();
-  if (check_interval > 0 && solver.steps_done() % check_interval == 0) ranks_->gather_all();
-  else ranks_->gather(solver.force_field().touched);
+  if (check_interval > 0 && solver.steps_done() % check_interval == 0) worst_ = ranks_->worst_cell();
+  ranks_->gather(solver.force_field().touched);
 }
 
-void FluidTeam::gather_all() {
-  if (!several()) return;
-  command(op_gather);
-  ranks_->gather_all();
+std::optional<Instability> FluidTeam::check_stability(const FluidSolver& solver) const {
+  if (!several()) return solver.check_stability();
+  return solver.instability(worst_);
+}
+
+FluidTeam::Fields FluidTeam::fields(const FluidSolver& solver, bool velocity, bool density) {
+  if (!several()) return one_rank_fields(solver, velocity, density);
+  command(op_fields);
+  FluidRanks::Fields f = ranks_->gather_fields();
+  return {std::move(f.velocity), std::move(f.density)};
+}
+
+std::vector<std::string> FluidTeam::checkpoint(const std::string& dir, std::int64_t step) {
+  command(op_checkpoint);
+  std::vector<char> d(dir.begin(), dir.end());
+  broadcast_vector(d, comm_);
+  broadcast_value(step, comm_);
+  write_checkpoint(dir, step);
+  std::vector<std::string> files;
+  for (int r = 0; r < size_; ++r) files.push_back(checkpoint_file(r));
+  return files;
+}
+
+// A rank that cannot write throws, and run_ranks() aborts the job: the barrier is then never
+// passed and no CHECKPOINT_DONE names a missing file.
+void FluidTeam::write_checkpoint(const std::string& dir, std::int64_t step) {
+  const FluidRanks::OwnedStates mine = ranks_->owned_states();
+  const FluidSolver& solver = ranks_->solver();
+  io::CheckpointWriter w(std::filesystem::path(dir) / checkpoint_file(rank_));
+  w.write("cells", std::span<const std::int64_t>(mine.cells), {mine.cells.size()});
+  w.write("states", std::span<const double>(mine.states), {mine.cells.size(), ranks_->populations_per_cell()});
+  w.set_attribute("steps_done", static_cast<std::int64_t>(solver.steps_done()));
+  w.set_attribute("step", step);
+  w.set_attribute("rank", static_cast<std::int64_t>(rank_));
+  w.set_attribute("ranks", static_cast<std::int64_t>(size_));
+  w.set_attribute("fluid_cells", static_cast<std::int64_t>(solver.fluid_cells()));
+  w.commit();
+  MPI_Barrier(comm_);
 }
 
 void FluidTeam::finish() {
@@ -213,7 +265,12 @@ std::size_t FluidTeam::spread(DeltaKernel kernel, std::span<const double> positi
 }
 void FluidTeam::step(FluidSolver& solver) { solver.step(); }
 void FluidTeam::step_here(FluidSolver& solver, int) { solver.step(); }
-void FluidTeam::gather_all() {}
+std::optional<Instability> FluidTeam::check_stability(const FluidSolver& solver) const { return solver.check_stability(); }
+FluidTeam::Fields FluidTeam::fields(const FluidSolver& solver, bool velocity, bool density) {
+  return one_rank_fields(solver, velocity, density);
+}
+std::vector<std::string> FluidTeam::checkpoint(const std::string&, std::int64_t) { return {}; }
+void FluidTeam::write_checkpoint(const std::string&, std::int64_t) {}
 void FluidTeam::finish() {}
 void FluidTeam::command(Op) {}
 std::string FluidTeam::summary() const { return "fluid: 1 rank\n"; }
