@@ -34,6 +34,7 @@ import csv
 import math
 import os
 import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -56,6 +57,7 @@ VARIANTS = {
     "dx1_tau3_q19trt_n162": (1.0, 3.0, "D3Q19", "TRT", 2, "implicit"),
     "dx1_tau2_q27bgk_n162": (1.0, 2.0, "D3Q27", "BGK", 2, "implicit"),
     "dx1_tau2_q19trt_n642": (1.0, 2.0, "D3Q19", "TRT", 3, "implicit"),
+    "dx0.75_tau2_q19trt_n162": (0.75, 2.0, "D3Q19", "TRT", 2, "implicit"),   # mean edge 1.33 dx
     "dx0.5_tau2_q19trt_n642": (0.5, 2.0, "D3Q19", "TRT", 3, "implicit"),    # the finest: the reference
     "dx0.5_tau2_q19trt_n162": (0.5, 2.0, "D3Q19", "TRT", 2, "implicit"),
     "dx0.5_tau3_q19trt_n642": (0.5, 3.0, "D3Q19", "TRT", 3, "implicit"),
@@ -103,10 +105,15 @@ def run_one(name, speed_key, args):
         f.write(scene_text(dx, tau, lat, col, sub, upd, SPEEDS[speed_key]))
     env = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="PASSIVE")
     load0 = loadavg()
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.monotonic()
     p = subprocess.run([os.path.join(args.bin, "plexus"), "run", scene, "--out", out, "--overwrite"],
                        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     wall = time.monotonic() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    # CPU time of all the processes of the run (launcher, coupler, fluid, membrane, spin-up): less
+    # sensitive than the wall time to the other jobs on a shared machine
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
     load1 = loadavg()
     with open(os.path.join(RUNS, tag + ".out"), "w") as f:
         f.write(p.stdout)
@@ -120,11 +127,11 @@ def run_one(name, speed_key, args):
     with open(RUNLOG, "a", newline="") as f:
         w = csv.writer(f)
         if new:
-            w.writerow(["tag", "rc", "wall_s", "loop_s", "steps", "load_start", "load_end", "utc"])
+            w.writerow(["tag", "rc", "wall_s", "loop_s", "steps", "load_start", "load_end", "utc", "cpu_s"])
         w.writerow([tag, p.returncode, "%.1f" % wall, "%.1f" % loop, steps, load0, load1,
-                    time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())])
-    print("%-40s rc %d  wall %7.1f s  loop %7.1f s  steps %s  load %.1f -> %.1f"
-          % (tag, p.returncode, wall, loop, steps, load0, load1), flush=True)
+                    time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "%.1f" % cpu])
+    print("%-40s rc %d  wall %7.1f s  loop %7.1f s  cpu %7.1f s  steps %s  load %.1f -> %.1f"
+          % (tag, p.returncode, wall, loop, cpu, steps, load0, load1), flush=True)
 
 
 def read_series(tag):
@@ -139,7 +146,40 @@ def read_series(tag):
     # walls.csv rows at the same outputs; match by time
     wd = np.interp(t, w[:, 0], w[:, 1]) * 1e6
     s["wall"] = wd
+    s["gap"] = mask_gap(d, t)
     return s
+
+
+_BOUNDARY = None
+
+
+def mask_gap(d, t):
+    """In-plane gap [um] between the membrane and the side walls as drawn in the crop's mask (0.5 um
+    pixels), the same yardstick at every dx: the smallest distance from a node to a solid pixel's
+    square, from the node positions of the cells_<step>.h5 snapshots (times matched to t). walls.csv
+    holds the lattice's own distance field instead, which moves with dx, and includes the slab's
+    faces z = 0 and 6 um (1.75 um from the cell's faces at the start)."""
+    global _BOUNDARY
+    import h5py
+    import matplotlib.image as mi
+    if _BOUNDARY is None:
+        img = mi.imread(IMAGE)
+        g = img[..., 0] if img.ndim == 3 else img
+        solid = g < 0.5
+        nr = solid.shape[0]
+        pad = np.pad(solid, 1, constant_values=True)
+        fluid_nb = ~pad[:-2, 1:-1] | ~pad[2:, 1:-1] | ~pad[1:-1, :-2] | ~pad[1:-1, 2:]
+        r, c = np.nonzero(solid & fluid_nb)
+        _BOUNDARY = np.stack([(c + 0.5) * 0.5, (nr - r - 0.5) * 0.5], axis=1)  # pixel centres [um]
+    snaps = sorted(f for f in os.listdir(d) if f.startswith("cells_") and f.endswith(".h5"))
+    times, gaps = [], []
+    for f in snaps:
+        with h5py.File(os.path.join(d, f), "r") as h:
+            x = h["cell_0/positions"][:, :2] * 1e6
+            times.append(float(h.attrs["time"]))
+        dxy = np.abs(x[:, None, :] - _BOUNDARY[None, :, :]) - 0.25
+        gaps.append(np.sqrt((np.maximum(dxy, 0) ** 2).sum(axis=2)).min())
+    return np.interp(t, np.array(times), np.array(gaps))
 
 
 def errors(v, r):
@@ -150,6 +190,7 @@ def errors(v, r):
     for k in ("travel", "angle"):
         e[k] = np.max(np.abs(v[k][:n] - r[k][:n])) / np.max(np.abs(r[k][:n]))
     e["wall"] = np.max(np.abs(v["wall"][:n] - r["wall"][:n])) / r["wall"][0]
+    e["gap"] = np.max(np.abs(v["gap"][:n] - r["gap"][:n])) / r["gap"][0]
     e["section"] = np.max(np.abs(v["section"][:n] - r["section"][:n])) / r["section"][0]
     e["change"] = np.max(np.abs(v["change"][:n] - r["change"][:n]))  # absolute, A/A0 - 1
     e["crit"] = max(e["travel"], e["angle"], e["wall"])
@@ -158,11 +199,23 @@ def errors(v, r):
 
 
 def runlog():
+    """The successful runs of each tag: the smallest wall, loop and CPU time over its repeats (the
+    other jobs on the machine only ever add time), the number of repeats and the load range."""
     rows = {}
     if os.path.exists(RUNLOG):
         for row in csv.DictReader(open(RUNLOG)):
-            if row["rc"] == "0":
-                rows[row["tag"]] = row  # the last successful run of each tag
+            if row["rc"] != "0":
+                continue
+            r = rows.setdefault(row["tag"], {"wall_s": [], "loop_s": [], "cpu_s": [], "load": []})
+            for k in ("wall_s", "loop_s", "cpu_s"):
+                v = row.get(k) or "nan"
+                if v != "nan" and not math.isnan(float(v)):
+                    r[k].append(float(v))
+            r["load"] += [float(row["load_start"]), float(row["load_end"])]
+    for r in rows.values():
+        r["n"] = max(len(r["loop_s"]), 1)
+        for k in ("wall_s", "loop_s", "cpu_s"):
+            r[k] = min(r[k]) if r[k] else float("nan")
     return rows
 
 
@@ -192,9 +245,11 @@ def report(args):
             if tag not in log or sk not in refs:
                 continue
             have = True
-            row["wall_" + sk] = float(log[tag]["wall_s"])
-            row["loop_" + sk] = float(log[tag]["loop_s"])
-            row["load_" + sk] = "%s-%s" % (log[tag]["load_start"], log[tag]["load_end"])
+            row["wall_" + sk] = log[tag]["wall_s"]
+            row["loop_" + sk] = log[tag]["loop_s"]
+            row["cpu_" + sk] = log[tag]["cpu_s"]
+            row["runs_" + sk] = log[tag]["n"]
+            row["load_" + sk] = "%.1f-%.1f" % (min(log[tag]["load"]), max(log[tag]["load"]))
             e = errors(read_series(tag), refs[sk])
             if e:
                 for k, val in e.items():
@@ -203,37 +258,43 @@ def report(args):
             rows.append(row)
     if not rows:
         sys.exit("resolution_study: no runs yet (run first)")
-    # the cost: the time loop's wall time at 60 um/s (the two speeds cost the same steps)
-    pts = []
+    # the cost of a variant: the smallest over its runs at both speeds (the same steps and cells) of the
+    # CPU time of all its processes when every variant has it, else of the time loop's wall time
+    nan = float("nan")
     for r in rows:
-        if "loop_u60" in r and "crit_u60" in r:
-            crit = max(r.get("crit_u60", 0), r.get("crit_u600", 0))
-            r["crit"] = crit
-            pts.append((r["loop_u60"], crit, r["variant"]))
-    front = pareto([p for p in pts if p[2] != REFERENCE]) + [REFERENCE]
-    ref_loop = next((r["loop_u60"] for r in rows if r["variant"] == REFERENCE and "loop_u60" in r), None)
-    hdr = ("| variant | dx [um] | tau | lattice | nodes | update | loop wall 60 / 600 um/s [s] | / finest "
+        r["loop"] = min([r.get("loop_" + sk, nan) for sk in SPEEDS if not math.isnan(r.get("loop_" + sk, nan))] or [nan])
+        r["cpu"] = min([r.get("cpu_" + sk, nan) for sk in SPEEDS if not math.isnan(r.get("cpu_" + sk, nan))] or [nan])
+        if all("crit_" + sk in r for sk in SPEEDS):
+            r["crit"] = max(r["crit_" + sk] for sk in SPEEDS)
+    costkey = "cpu" if all(not math.isnan(r["cpu"]) for r in rows) else "loop"
+    pts = [(r[costkey], r["crit"], r["variant"]) for r in rows if "crit" in r and not math.isnan(r[costkey])]
+    front = pareto(pts)
+    ref = next((r for r in rows if r["variant"] == REFERENCE), None)
+    print("cost: %s time (smallest over the runs of each variant at both speeds)\n"
+          % ("CPU" if costkey == "cpu" else "time loop wall"))
+    hdr = ("| variant | dx [um] | tau | lattice | nodes | update | steps | time loop wall [s] | CPU [s] | cost / finest "
            "| travel err 60 / 600 | angle err 60 / 600 | wall-distance err 60 / 600 | section err 60 / 600 "
            "| change diff 60 / 600 | Pareto |")
     print(hdr)
-    print("|" + "---|" * 14)
+    print("|" + "---|" * 16)
 
     def pc(r, k):
         v = r.get(k)
         return "-" if v is None else ("%.2g %%" % (100 * v) if v >= 1e-4 else "%.1e" % v)
 
     out = []
-    for r in sorted(rows, key=lambda r: r.get("loop_u60", 1e9)):
-        rel = r.get("loop_u60", float("nan")) / ref_loop if ref_loop else float("nan")
+    for r in sorted(rows, key=lambda r: r[costkey] if not math.isnan(r[costkey]) else 1e9):
+        rel = r[costkey] / ref[costkey] if ref else nan
         mark = ""
-        if r["variant"] == REFERENCE:
-            mark = "reference"
-        elif r["variant"] in front:
+        if r["variant"] in front:
             mark = "front" + (", within 2 %" if r.get("crit", 1) <= 0.02 else "")
-        line = "| %s | %g | %g | %s | %d | %s | %s / %s | %.3f | %s / %s | %s / %s | %s / %s | %s / %s | %s / %s | %s |" % (
-            r["variant"], r["dx"], r["tau"], r["lattice"], r["nodes"], r["update"],
-            "%.0f" % r["loop_u60"] if "loop_u60" in r else "-",
-            "%.0f" % r["loop_u600"] if "loop_u600" in r else "-", rel,
+        if r["variant"] == REFERENCE:
+            mark = "reference (front)"
+        dx, tau = r["dx"], r["tau"]
+        steps = int(round(5e-3 / ((tau - 0.5) / 3 * (dx * 1e-6) ** 2 / (1.2e-3 / 1025))))
+        line = "| %s | %g | %g | %s | %d | %s | %d | %.0f | %s | %.3f | %s / %s | %s / %s | %s / %s | %s / %s | %s / %s | %s |" % (
+            r["variant"], r["dx"], r["tau"], r["lattice"], r["nodes"], r["update"], steps, r["loop"],
+            "-" if math.isnan(r["cpu"]) else "%.0f" % r["cpu"], rel,
             pc(r, "travel_u60"), pc(r, "travel_u600"), pc(r, "angle_u60"), pc(r, "angle_u600"),
             pc(r, "wall_u60"), pc(r, "wall_u600"), pc(r, "section_u60"), pc(r, "section_u600"),
             "%.1e" % r["change_u60"] if "change_u60" in r else "-",
@@ -248,11 +309,34 @@ def report(args):
             w.writerow(r)
     ok = [r for r in out if r["variant"] != REFERENCE and r["variant"] in front and r.get("crit", 1) <= 0.02]
     if ok:
-        best = min(ok, key=lambda r: r["loop_u60"])
-        print("\nchoice: %s (the cheapest on the front within 2 %% of the finest: largest error %.2g %%, %.3f of its wall time)"
-              % (best["variant"], 100 * best["crit"], best["loop_u60"] / ref_loop))
+        best = min(ok, key=lambda r: r[costkey])
+        print("\nchoice: %s (the cheapest on the front within 2 %% of the finest: largest error %.2g %%, %.3f of its cost)"
+              % (best["variant"], 100 * best["crit"], best[costkey] / ref[costkey]))
     else:
-        print("\nchoice: none of the variants is within 2 % of the finest")
+        print("\nchoice: none of the variants but the finest itself is within 2 % of the finest")
+    # the finest run's own uncertainty: (a) Richardson for a second-order scheme from the halving of dx at the
+    # same mesh edge in dx (162 nodes at dx 1 against 642 at dx 0.5): |s(dx1) - s(dx0.5)| / 3; (b) its
+    # sensitivity to the time step at dx 0.5 (tau 3 against tau 2) and to the mesh (162 nodes at dx 0.5)
+    print("\nthe finest run (%s): values at its last output, and its uncertainty" % REFERENCE)
+    for sk in SPEEDS:
+        if sk not in refs:
+            continue
+        r = refs[sk]
+        line = "  %d um/s, t = %.2f ms: travel %.4f um, angle %.3f deg, wall %.3f um, section %.3f um^2 (change %.2e)" % (
+            SPEEDS[sk], r["t"][-1], r["travel"][-1], r["angle"][-1], r["wall"][-1], r["section"][-1], r["change"][-1])
+        print(line)
+        for other, what in (("dx1_tau2_q19trt_n162", "Richardson (dx 1 -> 0.5) / 3"),
+                            ("dx0.5_tau3_q19trt_n642", "tau 3 against tau 2 at dx 0.5"),
+                            ("dx0.5_tau2_q19trt_n162", "162 against 642 nodes at dx 0.5")):
+            tag = "%s_%s" % (other, sk)
+            if tag not in log:
+                continue
+            e = errors(read_series(tag), r)
+            if not e:
+                continue
+            f = 1 / 3 if other.startswith("dx1") else 1
+            print("    %-34s travel %.2g %%, angle %.2g %%, wall %.2g %%" % (
+                what, 100 * f * e["travel"], 100 * f * e["angle"], 100 * f * e["wall"]))
     # reference series and the two-speed plot
     try:
         import matplotlib
@@ -287,11 +371,11 @@ def report(args):
             continue
         a2.loglog(c, max(e, 1e-4) * 100, "o", color="C3" if n in front else "C0")
         a2.annotate(n, (c, max(e, 1e-4) * 100), fontsize=7, xytext=(3, 3), textcoords="offset points")
-    if ref_loop:
-        a2.axvline(ref_loop, color="k", ls=":", label="finest (%s)" % REFERENCE)
+    if ref:
+        a2.axvline(ref[costkey], color="k", ls=":", label="finest (%s)" % REFERENCE)
     a2.axhline(2, color="gray", ls="--", label="2 %")
-    a2.set_xlabel("time loop wall time at 60 um/s [s] (one core, shared machine)")
-    a2.set_ylabel("largest error of travel, angle, wall distance [%]")
+    a2.set_xlabel("%s [s] (one thread per process, shared machine)" % ("CPU time" if costkey == "cpu" else "time loop wall time"))
+    a2.set_ylabel("largest error of travel, angle, wall distance\nat 60 and 600 um/s [%]")
     a2.legend(fontsize=7)
     a2.grid(alpha=0.3, which="both")
     fig2.tight_layout()
