@@ -58,9 +58,12 @@ VARIANTS = {
     "dx1_tau2_q27bgk_n162": (1.0, 2.0, "D3Q27", "BGK", 2, "implicit"),
     "dx1_tau2_q19trt_n642": (1.0, 2.0, "D3Q19", "TRT", 3, "implicit"),
     "dx0.75_tau2_q19trt_n162": (0.75, 2.0, "D3Q19", "TRT", 2, "implicit"),   # mean edge 1.33 dx
+    "dx0.75_tau2_q19trt_n642": (0.75, 2.0, "D3Q19", "TRT", 3, "implicit"),   # mean edge 0.67 dx (warned)
     "dx0.5_tau2_q19trt_n642": (0.5, 2.0, "D3Q19", "TRT", 3, "implicit"),    # the finest: the reference
     "dx0.5_tau2_q19trt_n162": (0.5, 2.0, "D3Q19", "TRT", 2, "implicit"),
     "dx0.5_tau3_q19trt_n642": (0.5, 3.0, "D3Q19", "TRT", 3, "implicit"),
+    "dx0.5_tau1.5_q19trt_n642": (0.5, 1.5, "D3Q19", "TRT", 3, "implicit"),
+    "dx0.5_tau4_q19trt_n642": (0.5, 4.0, "D3Q19", "TRT", 3, "implicit"),
     "dx0.5_tau2_q27bgk_n642": (0.5, 2.0, "D3Q27", "BGK", 3, "implicit"),
 }
 REFERENCE = "dx0.5_tau2_q19trt_n642"
@@ -273,10 +276,10 @@ def report(args):
     print("cost: %s time (smallest over the runs of each variant at both speeds)\n"
           % ("CPU" if costkey == "cpu" else "time loop wall"))
     hdr = ("| variant | dx [um] | tau | lattice | nodes | update | steps | time loop wall [s] | CPU [s] | cost / finest "
-           "| travel err 60 / 600 | angle err 60 / 600 | wall-distance err 60 / 600 | section err 60 / 600 "
-           "| change diff 60 / 600 | Pareto |")
+           "| travel err 60 / 600 | angle err 60 / 600 | wall-distance err 60 / 600 | mask gap err 60 / 600 "
+           "| section err 60 / 600 | change diff 60 / 600 | Pareto |")
     print(hdr)
-    print("|" + "---|" * 16)
+    print("|" + "---|" * 17)
 
     def pc(r, k):
         v = r.get(k)
@@ -292,11 +295,12 @@ def report(args):
             mark = "reference (front)"
         dx, tau = r["dx"], r["tau"]
         steps = int(round(5e-3 / ((tau - 0.5) / 3 * (dx * 1e-6) ** 2 / (1.2e-3 / 1025))))
-        line = "| %s | %g | %g | %s | %d | %s | %d | %.0f | %s | %.3f | %s / %s | %s / %s | %s / %s | %s / %s | %s / %s | %s |" % (
+        line = "| %s | %g | %g | %s | %d | %s | %d | %.0f | %s | %.3f | %s / %s | %s / %s | %s / %s | %s / %s | %s / %s | %s / %s | %s |" % (
             r["variant"], r["dx"], r["tau"], r["lattice"], r["nodes"], r["update"], steps, r["loop"],
             "-" if math.isnan(r["cpu"]) else "%.0f" % r["cpu"], rel,
             pc(r, "travel_u60"), pc(r, "travel_u600"), pc(r, "angle_u60"), pc(r, "angle_u600"),
-            pc(r, "wall_u60"), pc(r, "wall_u600"), pc(r, "section_u60"), pc(r, "section_u600"),
+            pc(r, "wall_u60"), pc(r, "wall_u600"), pc(r, "gap_u60"), pc(r, "gap_u600"),
+            pc(r, "section_u60"), pc(r, "section_u600"),
             "%.1e" % r["change_u60"] if "change_u60" in r else "-",
             "%.1e" % r["change_u600"] if "change_u600" in r else "-", mark)
         print(line)
@@ -322,10 +326,11 @@ def report(args):
         if sk not in refs:
             continue
         r = refs[sk]
-        line = "  %d um/s, t = %.2f ms: travel %.4f um, angle %.3f deg, wall %.3f um, section %.3f um^2 (change %.2e)" % (
-            SPEEDS[sk], r["t"][-1], r["travel"][-1], r["angle"][-1], r["wall"][-1], r["section"][-1], r["change"][-1])
+        line = "  %d um/s, t = %.2f ms: travel %.4f um, angle %.3f deg, wall %.3f um, mask gap %.3f um, section %.3f um^2 (change %.2e)" % (
+            SPEEDS[sk], r["t"][-1], r["travel"][-1], r["angle"][-1], r["wall"][-1], r["gap"][-1], r["section"][-1], r["change"][-1])
         print(line)
         for other, what in (("dx1_tau2_q19trt_n162", "Richardson (dx 1 -> 0.5) / 3"),
+                            ("dx0.5_tau1.5_q19trt_n642", "tau 1.5 against tau 2 at dx 0.5"),
                             ("dx0.5_tau3_q19trt_n642", "tau 3 against tau 2 at dx 0.5"),
                             ("dx0.5_tau2_q19trt_n162", "162 against 642 nodes at dx 0.5")):
             tag = "%s_%s" % (other, sk)
@@ -335,8 +340,8 @@ def report(args):
             if not e:
                 continue
             f = 1 / 3 if other.startswith("dx1") else 1
-            print("    %-34s travel %.2g %%, angle %.2g %%, wall %.2g %%" % (
-                what, 100 * f * e["travel"], 100 * f * e["angle"], 100 * f * e["wall"]))
+            print("    %-34s travel %.2g %%, angle %.2g %%, wall %.2g %%, mask gap %.2g %%" % (
+                what, 100 * f * e["travel"], 100 * f * e["angle"], 100 * f * e["wall"], 100 * f * e["gap"]))
     # reference series and the two-speed plot
     try:
         import matplotlib
@@ -344,7 +349,7 @@ def report(args):
         import matplotlib.pyplot as plt
     except ImportError:
         return
-    fig, ax = plt.subplots(2, 3, figsize=(14, 8))
+    fig, ax = plt.subplots(2, 4, figsize=(18, 8))
     for j, sk in enumerate(SPEEDS):
         for name in VARIANTS:
             tag = "%s_%s" % (name, sk)
@@ -355,9 +360,11 @@ def report(args):
             ax[j, 0].plot(s["t"], s["travel"], st, lw=lw, label=name)
             ax[j, 1].plot(s["t"], s["angle"], st, lw=lw)
             ax[j, 2].plot(s["t"], s["wall"], st, lw=lw)
+            ax[j, 3].plot(s["t"], s["gap"], st, lw=lw)
         ax[j, 0].set_ylabel("inlet %d um/s\ncentroid travel [um]" % SPEEDS[sk])
         ax[j, 1].set_ylabel("principal axis [deg]")
-        ax[j, 2].set_ylabel("min wall distance [um]")
+        ax[j, 2].set_ylabel("min wall distance, walls.csv [um]")
+        ax[j, 3].set_ylabel("in-plane gap to the mask's walls [um]")
         for a in ax[j]:
             a.set_xlabel("t [ms]")
             a.grid(alpha=0.3)
@@ -365,14 +372,29 @@ def report(args):
     # inset-free Pareto panel as a separate figure
     fig.tight_layout()
     fig.savefig(PLOT.replace(".png", "_series.png"), dpi=90)
-    fig2, a2 = plt.subplots(figsize=(6.5, 4.5))
-    for c, e, n in pts:
+    fig2, a2 = plt.subplots(figsize=(8, 5.5))
+
+    def short(n):
+        dx, tau, lat, col, sub, upd = VARIANTS[n]
+        return "dx %g, tau %g, %s, %d%s" % (dx, tau, col if lat == "D3Q19" else "Q27 " + col, NODES[sub],
+                                            ", expl." if upd == "explicit" else "")
+    byname = {r["variant"]: r for r in rows}
+    for k, (c, e, n) in enumerate(sorted(pts)):
         if n == REFERENCE:
             continue
-        a2.loglog(c, max(e, 1e-4) * 100, "o", color="C3" if n in front else "C0")
-        a2.annotate(n, (c, max(e, 1e-4) * 100), fontsize=7, xytext=(3, 3), textcoords="offset points")
+        col = "C3" if n in front else "C0"
+        a2.loglog(c, max(e, 1e-4) * 100, "o", color=col)
+        e600 = byname[n].get("crit_u600")
+        if e600 is not None:
+            a2.loglog(c, max(e600, 1e-4) * 100, "s", mfc="none", color=col)
+        a2.annotate(short(n), (c, max(e, 1e-4) * 100), fontsize=7, rotation=30,
+                    xytext=(2, 4 + 9 * (k % 3)), textcoords="offset points")
+    a2.plot([], [], "o", color="gray", label="largest error, both speeds")
+    a2.plot([], [], "s", mfc="none", color="gray", label="600 um/s only")
+    a2.plot([], [], "o", color="C3", label="Pareto front")
     if ref:
-        a2.axvline(ref[costkey], color="k", ls=":", label="finest (%s)" % REFERENCE)
+        a2.axvline(ref[costkey], color="k", ls=":", label="finest (%s)" % short(REFERENCE))
+    a2.set_ylim(0.3, 400)
     a2.axhline(2, color="gray", ls="--", label="2 %")
     a2.set_xlabel("%s [s] (one thread per process, shared machine)" % ("CPU time" if costkey == "cpu" else "time loop wall time"))
     a2.set_ylabel("largest error of travel, angle, wall distance\nat 60 and 600 um/s [%]")
