@@ -398,7 +398,7 @@ def report(args):
     a2.axhline(2, color="gray", ls="--", label="2 %")
     a2.set_xlabel("%s [s] (one thread per process, shared machine)" % ("CPU time" if costkey == "cpu" else "time loop wall time"))
     a2.set_ylabel("largest error of travel, angle, wall distance\nat 60 and 600 um/s [%]")
-    a2.legend(fontsize=7)
+    a2.legend(fontsize=7, loc="lower left")
     a2.grid(alpha=0.3, which="both")
     fig2.tight_layout()
     fig2.savefig(PLOT, dpi=90)
