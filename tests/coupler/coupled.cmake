@@ -38,6 +38,9 @@ target_compile_definitions(test_spin_up_reuse PRIVATE PLEXUS_TEST_SOURCE_DIR="${
 plexus_test(test_stiff_wall SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_stiff_wall.cpp
             LIBS plexus_coupled_test_support LABEL integration TIMEOUT 300)
 add_dependencies(test_stiff_wall ${PLEXUS_COUPLED_PROGRAMS})
+if(PLEXUS_MPI)  # the held-cell restart on 2 fluid ranks
+  target_compile_definitions(test_stiff_wall PRIVATE PLEXUS_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+endif()
 
 # The explicit membrane update's limit (the explicit step number): refused above and blows up; runs below.
 plexus_test(test_explicit_limit SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_explicit_limit.cpp

@@ -154,18 +154,18 @@ TEST(StiffCellAtWall, WallGapHoldsTheCellOffAPillar) {
 
 // A restart from a checkpoint taken while the cell is held on the pillar (from its first step)
 // reproduces the uninterrupted run's cell and fluid to the bit: the direct forcing the held cell
-// still owes the fluid is in fluid.h5. Kills (checked): hold_forces left out of the checkpoint.
-TEST(StiffCellAtWall, RestartOfAHeldCellIsBitIdentical) {
-  const fs::path dir = fresh_directory("held-restart");
+// still owes the fluid is in fluid.h5 (on several ranks in fluid_hold.h5 beside the rank files).
+// Kills (checked): hold_forces left out of fluid.h5 (one rank), fluid_hold.h5 not written (two).
+void restart_held_cell(const std::string& name, const std::vector<std::string>& ranks) {
+  const fs::path dir = fresh_directory(name);
   const fs::path scene = write_scene(
       dir, pillar_probe("[time]\nsteps = 400\n[output]\nevery = 200\nfluid = [\"velocity\"]\ncells = true\n"
                         "[checkpoint]\nevery = 200\n",
                         "wall_gap = \"0.5 um\"\n"));
   const fs::path whole = dir / "whole", resumed = dir / "resumed";
-  ASSERT_EQ(run({program("plexus").string(), "run", scene.string(), "--out", whole.string()}, dir / "whole.log",
-                std::chrono::seconds(120)),
-            0)
-      << read_text(dir / "whole.log");
+  std::vector<std::string> first{program("plexus").string(), "run", scene.string(), "--out", whole.string()};
+  first.insert(first.end(), ranks.begin(), ranks.end());
+  ASSERT_EQ(run(first, dir / "whole.log", std::chrono::seconds(120)), 0) << read_text(dir / "whole.log");
   ASSERT_EQ(read_text(whole / "checkpoints" / "latest"), "step_0000000200\n");
   fs::create_directories(resumed);
   for (const auto& e : fs::recursive_directory_iterator(whole)) {
@@ -175,15 +175,22 @@ TEST(StiffCellAtWall, RestartOfAHeldCellIsBitIdentical) {
     else if (e.is_regular_file() && e.path().filename() != "cells_00000400.h5" && e.path().filename() != "fluid_00000400.h5")
       fs::copy_file(e.path(), target);
   }
-  ASSERT_EQ(run({program("plexus").string(), "run", "--restart", resumed.string()}, dir / "restart.log",
-                std::chrono::seconds(120)),
-            0)
-      << read_text(dir / "restart.log");
+  std::vector<std::string> again{program("plexus").string(), "run", "--restart", resumed.string()};
+  again.insert(again.end(), ranks.begin(), ranks.end());
+  ASSERT_EQ(run(again, dir / "restart.log", std::chrono::seconds(120)), 0) << read_text(dir / "restart.log");
   EXPECT_NE(read_text(whole / "fluid.log").find("held 0.5 dx off the walls"), std::string::npos);
   for (const auto& [file, name] : {std::pair{"cells_00000400.h5", "/cell_0/positions"},
                                    std::pair{"fluid_00000400.h5", "/velocity"}})
     EXPECT_EQ(read_dataset(whole / file, name), read_dataset(resumed / file, name)) << file;
 }
+
+TEST(StiffCellAtWall, RestartOfAHeldCellIsBitIdentical) { restart_held_cell("held-restart", {}); }
+
+#ifdef PLEXUS_MPIEXEC
+TEST(StiffCellAtWall, RestartOfAHeldCellOnTwoFluidRanksIsBitIdentical) {
+  restart_held_cell("held-restart-ranks", {"--fluid-ranks", "2"});
+}
+#endif
 
 // wall_gap needs the cells' reference meshes in the fluid's WELCOME (docs/protocol.md 4.1.2, 1.3):
 // a coupler started by hand on a run directory without them (no `plexus meshes`) gets an ERROR from
