@@ -162,7 +162,7 @@ TEST(Golden, StepHeaderMatchesTheSpecifiedLayout) {
   m.header.session = 0x0123456789abcdefULL;
   m.header.sequence = 3;
   const std::array<std::uint8_t, 56> spec = {
-      'P', 'L', 'X', 'S', 1, 0, 2, 0, 4, 0, 0, 0, 0, 0, 0, 0,              // magic, 1.2, STEP, flags, 0 fields
+      'P', 'L', 'X', 'S', 1, 0, 3, 0, 4, 0, 0, 0, 0, 0, 0, 0,              // magic, 1.3, STEP, flags, 0 fields
       0xef, 0xcd, 0xab, 0x89, 0x67, 0x45, 0x23, 0x01,                      // session
       3, 0, 0, 0, 0, 0, 0, 0, 12, 0, 0, 0, 0, 0, 0, 0,                     // sequence, step
       0x76, 0x83, 0x0d, 0xf4, 0xf5, 0x21, 0xb4, 0x3e,                      // time 1.2e-6
