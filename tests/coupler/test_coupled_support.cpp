@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -178,6 +179,28 @@ fs::path fresh_directory(const std::string& name) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
+}
+
+std::vector<fs::path> fluid_frames(const fs::path& run) {
+  std::vector<fs::path> frames;
+  for (const auto& e : fs::directory_iterator(run))
+    if (e.path().filename().string().rfind("fluid_", 0) == 0 && e.path().extension() == ".h5") frames.push_back(e.path());
+  std::sort(frames.begin(), frames.end());
+  return frames;
+}
+
+void copy_run(const fs::path& from, const fs::path& to, const std::vector<std::string>& except) {
+  fs::remove_all(to);
+  for (const auto& e : fs::recursive_directory_iterator(from)) {
+    const fs::path target = to / fs::relative(e.path(), from);
+    if (e.is_directory()) {
+      fs::create_directories(target);
+    } else if (e.is_regular_file() &&
+               std::find(except.begin(), except.end(), e.path().filename().string()) == except.end()) {
+      fs::create_directories(target.parent_path());
+      fs::copy_file(e.path(), target);
+    }
+  }
 }
 
 }  // namespace plexus::test

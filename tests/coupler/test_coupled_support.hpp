@@ -71,4 +71,12 @@ std::vector<double> read_dataset(const std::filesystem::path& file, const std::s
 // A fresh, empty directory under the system temporary directory.
 std::filesystem::path fresh_directory(const std::string& name);
 
+// The fluid_<step>.h5 files of a run directory, in step order.
+std::vector<std::filesystem::path> fluid_frames(const std::filesystem::path& run);
+
+// A copy of a run directory's regular files (no socket) into `to` (emptied first), leaving out the
+// files named in `except` (e.g. the outputs a restart must write again).
+void copy_run(const std::filesystem::path& from, const std::filesystem::path& to,
+              const std::vector<std::string>& except = {});
+
 }  // namespace plexus::test

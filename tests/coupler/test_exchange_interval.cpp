@@ -34,14 +34,6 @@ fs::path capsule_every(const fs::path& dir, std::int64_t k, std::int64_t exchang
   return path;
 }
 
-std::vector<fs::path> fluid_frames(const fs::path& run) {
-  std::vector<fs::path> frames;
-  for (const auto& e : fs::directory_iterator(run))
-    if (e.path().filename().string().rfind("fluid_", 0) == 0 && e.path().extension() == ".h5") frames.push_back(e.path());
-  std::sort(frames.begin(), frames.end());
-  return frames;
-}
-
 constexpr int col_volume = 4, col_taylor = 7;
 
 }  // namespace
@@ -84,7 +76,9 @@ TEST(ExchangeInterval, CapsuleInShearFollowsEveryStepExchange) {
                   std::chrono::seconds(200)),
               0)
         << read_text(dir / "run.log");
-    if (k > 1) EXPECT_NE(read_text(dir / "run" / "coupler.log").find("every 4 fluid steps"), std::string::npos);
+    if (k > 1) {
+      EXPECT_NE(read_text(dir / "run" / "coupler.log").find("every 4 fluid steps"), std::string::npos);
+    }
     series.push_back(read_csv_rows(dir / "run" / "cell_0.csv"));
   }
   const auto& one = series[0];
@@ -147,13 +141,7 @@ TEST(ExchangeInterval, RestartIsBitIdentical) {
   ASSERT_EQ(run({program("plexus").string(), "run", scene.string(), "--out", whole.string()}, dir / "whole.log"), 0)
       << read_text(dir / "whole.log");
   ASSERT_EQ(read_text(whole / "checkpoints" / "latest"), "step_0000000025\n");
-  fs::create_directories(resumed);
-  for (const auto& e : fs::recursive_directory_iterator(whole)) {
-    const fs::path target = resumed / fs::relative(e.path(), whole);
-    if (e.is_directory()) fs::create_directories(target);
-    else if (e.is_regular_file() && e.path().filename() != "cells_00000050.h5" && e.path().filename() != "fluid_00000050.h5")
-      fs::copy_file(e.path(), target);
-  }
+  copy_run(whole, resumed, {"cells_00000050.h5", "fluid_00000050.h5"});
   ASSERT_EQ(run({program("plexus").string(), "run", "--restart", resumed.string()}, dir / "restart.log"), 0)
       << read_text(dir / "restart.log");
   for (const auto& [file, name] : {std::pair{"cells_00000050.h5", "/cell_0/positions"},

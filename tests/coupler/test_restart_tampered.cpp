@@ -22,19 +22,6 @@ using namespace plexus::test;
 
 namespace {
 
-// A copy of a run directory (regular files only: no socket).
-void copy_run(const fs::path& from, const fs::path& to) {
-  fs::remove_all(to);
-  for (const auto& e : fs::recursive_directory_iterator(from)) {
-    const fs::path target = to / fs::relative(e.path(), from);
-    if (e.is_directory()) fs::create_directories(target);
-    else if (e.is_regular_file()) {
-      fs::create_directories(target.parent_path());
-      fs::copy_file(e.path(), target);
-    }
-  }
-}
-
 class RestartTampered : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {

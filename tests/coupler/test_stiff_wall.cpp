@@ -50,10 +50,7 @@ double speed_ratio(const std::string& name, int subdivisions, double gap_um) {
                 std::chrono::seconds(240)),
             0)
       << read_text(dir / "run.log");
-  std::vector<fs::path> frames;
-  for (const auto& e : fs::directory_iterator(dir / "run"))
-    if (e.path().filename().string().rfind("fluid_", 0) == 0 && e.path().extension() == ".h5") frames.push_back(e.path());
-  std::sort(frames.begin(), frames.end());
+  const std::vector<fs::path> frames = fluid_frames(dir / "run");
   if (frames.size() < 2) {
     ADD_FAILURE() << "expected the fluid at t = 0 and at the end in " << dir / "run";
     return 1e9;
@@ -137,10 +134,7 @@ TEST(StiffCellAtWall, WallGapHoldsTheCellOffAPillar) {
     EXPECT_EQ(rows.size(), 5u) << "walls.csv: one row per ms";
     double smallest = 1e9;
     for (const auto& r : rows) smallest = std::min(smallest, r.at(1));
-    std::vector<fs::path> frames;
-    for (const auto& e : fs::directory_iterator(dir / "run"))
-      if (e.path().filename().string().rfind("fluid_", 0) == 0 && e.path().extension() == ".h5") frames.push_back(e.path());
-    std::sort(frames.begin(), frames.end());
+    const std::vector<fs::path> frames = fluid_frames(dir / "run");
     return Result{smallest * 1e6, frames.empty() ? 0.0 : max_speed(frames.back())};
   };
   const Result free = smallest_distance("pillar-no-gap", ""), held = smallest_distance("pillar-gap", "wall_gap = \"0.5 um\"\n");
@@ -167,21 +161,14 @@ void restart_held_cell(const std::string& name, const std::vector<std::string>& 
   first.insert(first.end(), ranks.begin(), ranks.end());
   ASSERT_EQ(run(first, dir / "whole.log", std::chrono::seconds(120)), 0) << read_text(dir / "whole.log");
   ASSERT_EQ(read_text(whole / "checkpoints" / "latest"), "step_0000000200\n");
-  fs::create_directories(resumed);
-  for (const auto& e : fs::recursive_directory_iterator(whole)) {
-    const fs::path target = resumed / fs::relative(e.path(), whole);
-    if (e.is_directory())
-      fs::create_directories(target);
-    else if (e.is_regular_file() && e.path().filename() != "cells_00000400.h5" && e.path().filename() != "fluid_00000400.h5")
-      fs::copy_file(e.path(), target);
-  }
+  copy_run(whole, resumed, {"cells_00000400.h5", "fluid_00000400.h5"});
   std::vector<std::string> again{program("plexus").string(), "run", "--restart", resumed.string()};
   again.insert(again.end(), ranks.begin(), ranks.end());
   ASSERT_EQ(run(again, dir / "restart.log", std::chrono::seconds(120)), 0) << read_text(dir / "restart.log");
   EXPECT_NE(read_text(whole / "fluid.log").find("held 0.5 dx off the walls"), std::string::npos);
-  for (const auto& [file, name] : {std::pair{"cells_00000400.h5", "/cell_0/positions"},
-                                   std::pair{"fluid_00000400.h5", "/velocity"}})
-    EXPECT_EQ(read_dataset(whole / file, name), read_dataset(resumed / file, name)) << file;
+  for (const auto& [file, dataset] : {std::pair{"cells_00000400.h5", "/cell_0/positions"},
+                                      std::pair{"fluid_00000400.h5", "/velocity"}})
+    EXPECT_EQ(read_dataset(whole / file, dataset), read_dataset(resumed / file, dataset)) << file;
 }
 
 TEST(StiffCellAtWall, RestartOfAHeldCellIsBitIdentical) { restart_held_cell("held-restart", {}); }
