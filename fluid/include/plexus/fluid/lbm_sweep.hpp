@@ -209,14 +209,13 @@ template <class L, Collision C, Forcing F, bool Even, int A>
     for_each_velocity<L::q>([&](auto i) {
       constexpr int ca = L::c[i][A];
       const std::uint8_t back = bounce[L::opposite[i]];
-      Lanes here;
-      __builtin_memcpy(&here, s.f + i * s.stride + own, sizeof(Lanes));
-      if (back == fluid_lanes)
-        p[i] = here;
-      else if (back == 0)
+      if (back == 0) {
         p[i] = load_shifted<-ca>(from(i));
-      else
-        p[i] = select_lanes(back, here, load_shifted<-ca>(from(i)));
+      } else {
+        Lanes here;  // loaded only where a link in this direction bounces back
+        __builtin_memcpy(&here, s.f + i * s.stride + own, sizeof(Lanes));
+        p[i] = back == fluid_lanes ? here : select_lanes(back, here, load_shifted<-ca>(from(i)));
+      }
     });
   }
   Lanes g[3] = {};
