@@ -243,6 +243,36 @@ std::vector<double> CheckpointReader::read_float64(const std::string& name,
   return read_array<double>(*file_, path_, name, expected_shape, float64());
 }
 
+void CheckpointReader::read_float64_rows(const std::string& name, const std::vector<std::size_t>& expected_shape,
+                                         std::size_t first, std::span<double> out) const {
+  h5::QuietErrors quiet;
+  h5::Handle set = open_dataset(*file_, path_, name);
+  h5::Handle type = h5::check(H5Dget_type(set), H5Tclose, "cannot read the type of '" + name + "'", "");
+  const std::vector<std::size_t> shape = dataset_shape(set);
+  if (!matches(type, float64()) || shape != expected_shape)
+    throw Error("checkpoint " + path_.string() + ": dataset '" + name + "' holds " + describe_type(type) + " of shape " +
+                    shape_text(shape) + ", expected float64 of shape " + shape_text(expected_shape),
+                "restart with the scene (grid size, lattice) the checkpoint was written with");
+  const std::size_t row = std::accumulate(shape.begin() + (shape.empty() ? 0 : 1), shape.end(), std::size_t{1},
+                                          std::multiplies<>());
+  if (shape.empty() || out.size() % row != 0 || first + out.size() / row > shape[0])
+    throw Error("checkpoint " + path_.string() + ": rows " + std::to_string(first) + " + " +
+                    std::to_string(out.size() / std::max<std::size_t>(row, 1)) + " of '" + name + "' outside its shape " +
+                    shape_text(shape),
+                "read rows within the dataset");
+  if (out.empty()) return;
+  std::vector<hsize_t> start(shape.size(), 0), count(shape.begin(), shape.end());
+  start[0] = first;
+  count[0] = out.size() / row;
+  h5::Handle file_space = h5::check(H5Dget_space(set), H5Sclose, "cannot read a dataset's shape", "");
+  h5::check(H5Sselect_hyperslab(file_space, H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr),
+            "checkpoint " + path_.string() + ": cannot select rows of '" + name + "'", "");
+  h5::Handle memory_space = h5::check(H5Screate_simple(static_cast<int>(count.size()), count.data(), nullptr), H5Sclose,
+                                      "cannot describe a piece of '" + name + "'", "");
+  h5::check(H5Dread(set, float64().memory, memory_space, file_space, H5P_DEFAULT, out.data()),
+            "checkpoint " + path_.string() + ": cannot read dataset '" + name + "'", "the file may be damaged");
+}
+
 std::vector<std::int64_t> CheckpointReader::read_int64(const std::string& name,
                                                        const std::vector<std::size_t>& expected_shape) const {
   return read_array<std::int64_t>(*file_, path_, name, expected_shape, int64());

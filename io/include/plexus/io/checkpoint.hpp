@@ -62,6 +62,10 @@ class CheckpointReader {
   std::vector<double> read_float64(const std::string& name, const std::vector<std::size_t>& expected_shape) const;
   std::vector<std::int64_t> read_int64(const std::string& name, const std::vector<std::size_t>& expected_shape) const;
   std::vector<std::uint8_t> read_uint8(const std::string& name, const std::vector<std::size_t>& expected_shape) const;
+  // Rows [first, first + out.size() / row) of a float64 dataset of `expected_shape` (a row: the
+  // values of one index of the first dimension), checked as above: a piece without the whole.
+  void read_float64_rows(const std::string& name, const std::vector<std::size_t>& expected_shape, std::size_t first,
+                         std::span<double> out) const;
 
   double float64_attribute(const std::string& name) const;
   std::int64_t int64_attribute(const std::string& name) const;
