@@ -7,7 +7,9 @@
 // (even) between two barriers; MLUPS = fluid cells x S / wall time; the median and best of K.
 // Communication: the largest rank's seconds in MpiHaloExchange::exchange over its wall time.
 // Memory: the largest rank's populations (StorageReport::population_bytes) against one process's,
-// and its resident and peak resident set (VmRSS, VmHWM of /proc/self/status) after the run.
+// and its resident and peak resident set (VmRSS, VmHWM of /proc/self/status) after the run; the
+// start-up: the wall time from the geometry to a distributed solver at rest (the ranks build it
+// without populations, Storage::deferred, and allocate their held bricks' only), the slowest rank.
 #include <mpi.h>
 
 #include <algorithm>
@@ -79,10 +81,14 @@ int main(int argc, char** argv) {
   const Geometry geo = geometry == "pillars" ? pillar_box(edge) : dense_box(edge);
   FluidParams p;
   p.tau = 0.8;
-  auto solver = make_solver(geo, p);
-  const std::uint64_t whole_bytes = solver->storage().population_bytes;
+  MPI_Barrier(MPI_COMM_WORLD);
+  const double start0 = MPI_Wtime();
+  auto solver = make_solver(geo, p, size > 1 ? Storage::deferred : Storage::whole);
+  const std::uint64_t whole_bytes = solver->storage().stored_populations * sizeof(double);
   std::unique_ptr<FluidRanks> ranks;
   if (size > 1) ranks = std::make_unique<FluidRanks>(MPI_COMM_WORLD, *solver);
+  double start_up = MPI_Wtime() - start0, slowest_start = 0;
+  MPI_Reduce(&start_up, &slowest_start, 1, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
   for (int s = 0; s < 4; ++s) solver->step();  // warm-up: first touch, huge pages
   std::vector<double> rates;
   double wall = 0;
@@ -100,9 +106,10 @@ int main(int argc, char** argv) {
   MPI_Reduce(&exchange, &most, 1, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
   std::uint64_t bytes = ranks ? ranks->halo().bytes_sent_per_step() : 0, all = 0;
   MPI_Reduce(&bytes, &all, 1, MPI_UINT64_T, MPI_SUM, 0, MPI_COMM_WORLD);
-  const double memory[3] = {solver->storage().population_bytes / 1048576.0, status_mib("VmRSS"), status_mib("VmHWM")};
-  double largest[3];
-  MPI_Reduce(memory, largest, 3, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
+  const double memory[4] = {solver->storage().population_bytes / 1048576.0, status_mib("VmRSS"), status_mib("VmHWM"),
+                            solver->storage().peak_population_bytes / 1048576.0};
+  double largest[4];
+  MPI_Reduce(memory, largest, 4, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
   if (rank == 0) {
     std::sort(rates.begin(), rates.end());
     std::printf("%d rank(s) x %d thread(s), %s %d^3 (%zu fluid cells), D3Q27 BGK, %d x %d steps: MLUPS median %.1f "
@@ -113,9 +120,10 @@ int main(int argc, char** argv) {
     if (ranks)
       std::printf("  imbalance %.2f %%, %zu halo populations per step\n", 100 * ranks->decomposition().imbalance(),
                   ranks->halo_populations_per_step());
-    std::printf("  memory of the largest rank: populations %.1f MiB (one process %.1f MiB: %.3f), resident %.1f MiB, "
-                "peak resident %.1f MiB\n",
-                largest[0], whole_bytes / 1048576.0, largest[0] * 1048576.0 / double(whole_bytes), largest[1], largest[2]);
+    std::printf("  memory of the largest rank: populations %.1f MiB (one process %.1f MiB: %.3f; largest array ever %.1f MiB), "
+                "resident %.1f MiB, peak resident %.1f MiB; start-up %.2f s\n",
+                largest[0], whole_bytes / 1048576.0, largest[0] * 1048576.0 / double(whole_bytes), largest[3], largest[1],
+                largest[2], slowest_start);
   }
   MPI_Finalize();
   return 0;

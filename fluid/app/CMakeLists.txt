@@ -1,5 +1,10 @@
+# Where the fluid starts from, on each rank (start.hpp): plexus-fluid's, and fluid-ranks-check's.
+add_library(plexus_fluid_start STATIC start.cpp)
+add_library(plexus::fluid_start ALIAS plexus_fluid_start)
+target_include_directories(plexus_fluid_start PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(plexus_fluid_start PUBLIC plexus::fluid PRIVATE plexus::io plexus::options)
 add_executable(plexus-fluid main.cpp team.cpp)
-target_link_libraries(plexus-fluid PRIVATE plexus::fluid plexus::participant plexus::io CLI11::CLI11 plexus::options)
+target_link_libraries(plexus-fluid PRIVATE plexus::fluid plexus::fluid_start plexus::participant plexus::io CLI11::CLI11 plexus::options)
 if(PLEXUS_MPI)
   target_link_libraries(plexus-fluid PRIVATE plexus::fluid_mpi)  # several ranks under mpirun (team.hpp)
 endif()

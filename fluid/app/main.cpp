@@ -64,7 +64,9 @@ class FluidParticipant {
     fluid::MaskSegmentation segmentation;
     geometry_ = fluid::build_geometry(scene_, &segmentation);
     if (scene_.shape == fluid::Shape::Mask) std::cout << segmentation.summary();
-    solver_ = fluid::make_solver(geometry_, scene_.params);
+    // On several ranks no populations yet: each rank allocates and loads its own (FluidTeam::start).
+    solver_ = fluid::make_solver(geometry_, scene_.params,
+                                 team_.several() ? fluid::Storage::deferred : fluid::Storage::whole);
     // One distance field for the cell-wall repulsion and walls.csv (built at the first walls.csv
     // row when the repulsion is off), exact within walls_reach cells of a wall.
     if (scene_.wall_repulsion.strength > 0)
@@ -73,12 +75,15 @@ class FluidParticipant {
       read_cell_nodes(link.scene_dir());
       if (wall_distance_.empty()) wall_distance_ = fluid::WallDistance(geometry_, walls_reach);
     }
-    if (link.restart_directory())
-      restore(*link.restart_directory());
-    else
-      start_from_spin_up(fs::path(link.run_directory()) / "spin_up.h5");
-    // Several ranks: the others build the same solver and start from these populations.
-    team_.start(geometry_, scene_.params, scene_.kernel, *solver_, stability_interval);
+    const fluid::StartFrom from = link.restart_directory() ? restore(*link.restart_directory())
+                                                           : start_from_spin_up(fs::path(link.run_directory()) / "spin_up.h5");
+    // Several ranks: the others build the same solver; every rank loads its part of `from`.
+    const fluid::Started started = team_.start(geometry_, scene_.params, scene_.kernel, *solver_, stability_interval, from);
+    if (started.step) restart_step_ = started.step;
+    if (from.flux)
+      std::cout << "fluid: developed flow from spin_up.h5: the flux through every plane is within "
+                << 100 * started.flux_uniformity << " % of the inlet's (worst at x = " << started.worst_plane << ")\n"
+                << std::flush;
     if (team_.several()) std::cout << team_.summary();
     const auto r = fluid::report(scene_, &geometry_);
     std::cout << fluid::format_report(r) << std::flush;
@@ -397,13 +402,14 @@ class FluidParticipant {
   }
 
   // A run whose directory holds spin_up.h5 (plexus spin-up, fluid/spin_up.hpp) starts from that
-  // developed flow at t = 0; without it the fluid starts at rest.
-  void start_from_spin_up(const fs::path& path) {
+  // developed flow at t = 0; without it the fluid starts at rest. The attributes are checked here,
+  // the populations read by every rank for its own bricks (FluidTeam::start).
+  fluid::StartFrom start_from_spin_up(const fs::path& path) {
     if (!fs::exists(path)) {
       if (geometry_.face(fluid::Face::XMin).kind == fluid::BoundaryKind::VelocityInlet)
         std::cout << "fluid: no spin_up.h5 in the run directory: the flow starts from rest "
                      "(plexus spin-up SCENE --out RUN develops it first)\n";
-      return;
+      return {};
     }
     io::CheckpointReader r(path);
     if (r.int64_attribute("cells") != static_cast<std::int64_t>(geometry_.cell_count()) ||
@@ -411,24 +417,21 @@ class FluidParticipant {
         r.float64_attribute("tau") != scene_.params.tau)
       fail(path.string() + " was spun up for another geometry or tau",
            "delete it and run plexus spin-up (or plexus run, which does it) again");
-    const auto f = r.read_float64("populations", {solver_->populations().size()});
-    refuse_non_finite(path, f);
-    solver_->restore(f, r.int64_attribute("steps_done"));
-    const auto [uniformity, plane] = fluid::flux_uniformity(*solver_);
-    std::cout << "fluid: developed flow from spin_up.h5: the flux through every plane is within " << 100 * uniformity
-              << " % of the inlet's (worst at x = " << plane << ")\n"
-              << std::flush;
+    return {fluid::StartFrom::whole_file, fs::absolute(path), true};
   }
 
-  void restore(const fs::path& dir) {
-    if (!fs::exists(dir / "fluid.h5") && fs::exists(dir / fluid::FluidTeam::checkpoint_file(0)))
-      return restore_rank_files(dir);
+  // A checkpoint of one process (fluid.h5, its populations read by every rank for its own bricks)
+  // or of several (the rank files: FluidTeam::start, load_start); the direct forcing owed by a
+  // held cell and the coupling step are rank 0's.
+  fluid::StartFrom restore(const fs::path& dir) {
+    if (!fs::exists(dir / "fluid.h5") && fs::exists(dir / fluid::FluidTeam::checkpoint_file(0))) {
+      if (fs::exists(dir / hold_file)) read_hold_forces(io::CheckpointReader(dir / hold_file));
+      return {fluid::StartFrom::rank_files, fs::absolute(dir), false};
+    }
     io::CheckpointReader r(dir / "fluid.h5");
-    const auto f = r.read_float64("populations", {solver_->populations().size()});
-    refuse_non_finite(dir / "fluid.h5", f);
-    solver_->restore(f, r.int64_attribute("steps_done"));
     restart_step_ = r.int64_attribute("step");
     read_hold_forces(r);
+    return {fluid::StartFrom::whole_file, fs::absolute(dir / "fluid.h5"), false};
   }
 
   // The direct forcing a held cell still owes the fluid at a checkpoint ([contact] wall_gap): in
@@ -447,53 +450,6 @@ class FluidParticipant {
   void read_hold_forces(const io::CheckpointReader& r) {
     if (scene_.wall_gap > 0 && r.contains(hold_forces_name("membrane/0")))
       points_["membrane/0"].hold_forces = r.read_float64(hold_forces_name("membrane/0"), {3 * cell_nodes_total_});
-  }
-
-  // A checkpoint of several ranks (FluidTeam::checkpoint): every rank file's cells into the whole
-  // storage, so that any rank count restarts it (rank 0 then shares it out as after fluid.h5).
-  void restore_rank_files(const fs::path& dir) {
-    const std::size_t cells = solver_->fluid_cells();
-    std::vector<std::uint32_t> slots;
-    solver_->state_slots(solver_->fluid_slots().front(), slots);
-    const std::size_t q = slots.size();
-    std::vector<double> states(q * cells);
-    std::vector<std::uint8_t> seen(cells, 0);
-    std::int64_t ranks = 1, steps_done = 0, step = 0;
-    for (std::int64_t r = 0; r < ranks; ++r) {
-      const fs::path file = dir / fluid::FluidTeam::checkpoint_file(static_cast<int>(r));
-      if (!fs::exists(file)) fail(file.string() + " is missing: the checkpoint holds " + std::to_string(ranks) + " fluid rank files",
-                                  "restart from a complete checkpoint");
-      const io::CheckpointReader in(file);
-      if (r == 0) {
-        ranks = in.int64_attribute("ranks");
-        steps_done = in.int64_attribute("steps_done");
-        step = in.int64_attribute("step");
-      }
-      if (in.int64_attribute("ranks") != ranks || in.int64_attribute("steps_done") != steps_done ||
-          in.int64_attribute("fluid_cells") != static_cast<std::int64_t>(cells))
-        fail(file.string() + " belongs to another checkpoint or geometry (ranks, steps_done or fluid_cells differ from " +
-                 fluid::FluidTeam::checkpoint_file(0) + "'s and the scene's)",
-             "restart from a complete checkpoint of this scene");
-      const std::vector<std::size_t> shape = in.shape("cells");
-      if (shape.size() != 1) fail(file.string() + ": 'cells' is not a list", "restart from an intact checkpoint");
-      const std::vector<std::int64_t> k = in.read_int64("cells", shape);
-      const std::vector<double> s = in.read_float64("states", {k.size(), q});
-      refuse_non_finite(file, s);
-      for (std::size_t j = 0; j < k.size(); ++j) {
-        if (k[j] < 0 || k[j] >= static_cast<std::int64_t>(cells) || seen[k[j]])
-          fail(file.string() + ": cell " + std::to_string(k[j]) + " is outside the lattice or in two rank files",
-               "restart from an intact checkpoint");
-        seen[k[j]] = 1;
-        std::copy_n(s.begin() + j * q, q, states.begin() + k[j] * q);
-      }
-    }
-    if (const auto missing = std::count(seen.begin(), seen.end(), 0))
-      fail(dir.string() + ": the fluid rank files hold " + std::to_string(cells - missing) + " of " +
-               std::to_string(cells) + " fluid cells",
-           "restart from a complete checkpoint");
-    solver_->restore(solver_->whole_populations(states), steps_done);
-    restart_step_ = step;
-    if (fs::exists(dir / hold_file)) read_hold_forces(io::CheckpointReader(dir / hold_file));
   }
 
   // Membrane nodes whose nearest lattice cell is solid (contact.hpp), checked at every step: the
@@ -522,14 +478,6 @@ class FluidParticipant {
       std::cout << "fluid: cells held " << scene_.wall_gap << " dx off the walls (wall_gap) at " << held_
                 << " interpolations\n";
     std::cout << std::flush;
-  }
-
-  // Populations read from a file enter the fluid here: finite, or the restart stops naming the file.
-  void refuse_non_finite(const fs::path& file, std::span<const double> f) {
-    if (auto bad = coupler::first_bad_value("populations", f, 1))
-      fail(file.string() + ": populations[" + std::to_string(bad->index) + "] = " + std::to_string(bad->value) +
-               " (not finite: the run had diverged, or the file was damaged)",
-           "restart from an earlier checkpoint");
   }
 
   static std::string hold_forces_name(std::string origin) {

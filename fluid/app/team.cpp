@@ -5,11 +5,12 @@
 #include <cstring>
 #include <iostream>
 #include <thread>
+#include <tuple>
 #include <string>
 #include <type_traits>
 
 #include "plexus/common/error.hpp"
-#include "plexus/io/checkpoint.hpp"
+#include "plexus/fluid/spin_up.hpp"
 
 namespace plexus::fluid {
 
@@ -88,28 +89,91 @@ void FluidTeam::command(Op op) {
   MPI_Wait(&request, MPI_STATUS_IGNORE);
 }
 
-void FluidTeam::start(const Geometry& geometry, const FluidParams& params, DeltaKernel kernel, FluidSolver& solver,
-                      int check_interval) {
+namespace {
+void broadcast_start(StartFrom& from, MPI_Comm comm) {
+  broadcast_value(from.kind, comm);
+  broadcast_value(from.flux, comm);
+  std::string path = from.path.string();
+  std::vector<char> text(path.begin(), path.end());
+  broadcast_vector(text, comm);
+  from.path = std::string(text.begin(), text.end());
+}
+}  // namespace
+
+Started FluidTeam::start(const Geometry& geometry, const FluidParams& params, DeltaKernel kernel, FluidSolver& solver,
+                         int check_interval, const StartFrom& from) {
   check_interval_ = check_interval;
-  if (!several()) return;
+  if (!several()) {
+    Started s = load_start(from, solver, 0, 1, solver.fluid_cells());
+    if (from.flux) std::tie(s.flux_uniformity, s.worst_plane) = flux_uniformity(solver);
+    return s;
+  }
   Geometry g = geometry;
   FluidParams p = params;
+  StartFrom f = from;
   kernel_ = kernel;
   broadcast_geometry(g, p, kernel_, comm_);
   broadcast_value(check_interval_, comm_);
-  broadcast_populations(comm_, solver);
+  broadcast_start(f, comm_);
   ranks_ = std::make_unique<FluidRanks>(comm_, solver);
+  return load_here(f, solver);
+}
+
+// Every rank loads its part; the lowest rank that failed sends rank 0 its error, which rank 0
+// throws (it alone can tell the coupler). The flux of each plane is the sum of the ranks' own
+// (for the log: not the one process's order of summation).
+Started FluidTeam::load_here(const StartFrom& from, FluidSolver& solver) {
+  Started s;
+  std::string cause, fix;
+  int failed = size_;
+  try {
+    s = load_start(from, solver, rank_, size_, ranks_->decomposition().cells_per_rank[static_cast<std::size_t>(rank_)]);
+  } catch (const Error& e) {
+    failed = rank_;
+    cause = e.what();
+    fix = e.fix();
+  } catch (const std::exception& e) {
+    failed = rank_;
+    cause = e.what();
+  }
+  MPI_Allreduce(MPI_IN_PLACE, &failed, 1, MPI_INT, MPI_MIN, comm_);
+  if (failed < size_) {
+    if (failed != 0 && (rank_ == failed || rank_ == 0)) {
+      for (std::string* text : {&cause, &fix}) {
+        std::uint64_t n = text->size();
+        if (rank_ == failed) {
+          MPI_Send(&n, 1, MPI_UINT64_T, 0, 0, comm_);
+          MPI_Send(text->data(), static_cast<int>(n), MPI_CHAR, 0, 0, comm_);
+        } else {
+          MPI_Recv(&n, 1, MPI_UINT64_T, failed, 0, comm_, MPI_STATUS_IGNORE);
+          text->resize(n);
+          MPI_Recv(text->data(), static_cast<int>(n), MPI_CHAR, failed, 0, comm_, MPI_STATUS_IGNORE);
+        }
+      }
+    }
+    if (rank_ == 0) throw Error("fluid rank " + std::to_string(failed) + ": " + cause, fix);
+    return s;
+  }
+  if (from.flux) {
+    std::vector<double> rates(static_cast<std::size_t>(solver.geometry().nx));
+    for (std::size_t x = 0; x < rates.size(); ++x) rates[x] = solver.flow_rate(static_cast<int>(x));
+    MPI_Allreduce(MPI_IN_PLACE, rates.data(), static_cast<int>(rates.size()), MPI_DOUBLE, MPI_SUM, comm_);
+    std::tie(s.flux_uniformity, s.worst_plane) = flux_uniformity(rates);
+  }
+  return s;
 }
 
 void FluidTeam::follow() {
   Geometry g;
   FluidParams p;
+  StartFrom from;
   broadcast_geometry(g, p, kernel_, comm_);
   broadcast_value(check_interval_, comm_);
-  own_solver_ = make_solver(g, p);
+  broadcast_start(from, comm_);
+  own_solver_ = make_solver(g, p, Storage::deferred);
   FluidSolver& solver = *own_solver_;
-  broadcast_populations(comm_, solver);
   ranks_ = std::make_unique<FluidRanks>(comm_, solver);
+  load_here(from, solver);
   std::vector<double> positions, forces;
   for (;;) {
     const int op = next_command();
@@ -191,16 +255,8 @@ std::vector<std::string> FluidTeam::checkpoint(const std::string& dir, std::int6
 // passed and no CHECKPOINT_DONE names a missing file.
 void FluidTeam::write_checkpoint(const std::string& dir, std::int64_t step) {
   const FluidRanks::OwnedStates mine = ranks_->owned_states();
-  const FluidSolver& solver = ranks_->solver();
-  io::CheckpointWriter w(std::filesystem::path(dir) / checkpoint_file(rank_));
-  w.write("cells", std::span<const std::int64_t>(mine.cells), {mine.cells.size()});
-  w.write("states", std::span<const double>(mine.states), {mine.cells.size(), ranks_->populations_per_cell()});
-  w.set_attribute("steps_done", static_cast<std::int64_t>(solver.steps_done()));
-  w.set_attribute("step", step);
-  w.set_attribute("rank", static_cast<std::int64_t>(rank_));
-  w.set_attribute("ranks", static_cast<std::int64_t>(size_));
-  w.set_attribute("fluid_cells", static_cast<std::int64_t>(solver.fluid_cells()));
-  w.commit();
+  write_rank_file(std::filesystem::path(dir) / checkpoint_file(rank_), mine.cells, mine.states, ranks_->solver(), rank_,
+                  size_, step);
   MPI_Barrier(comm_);
 }
 
@@ -257,7 +313,12 @@ int run_ranks(int&, char**&, const std::function<int(FluidTeam&)>& participant) 
   return participant(one);
 }
 
-void FluidTeam::start(const Geometry&, const FluidParams&, DeltaKernel, FluidSolver&, int) {}
+Started FluidTeam::start(const Geometry&, const FluidParams&, DeltaKernel, FluidSolver& solver, int,
+                         const StartFrom& from) {
+  Started s = load_start(from, solver, 0, 1, solver.fluid_cells());
+  if (from.flux) std::tie(s.flux_uniformity, s.worst_plane) = flux_uniformity(solver);
+  return s;
+}
 void FluidTeam::follow() {}
 std::size_t FluidTeam::spread(DeltaKernel kernel, std::span<const double> positions, std::span<const double> forces,
                               FluidSolver& solver) {

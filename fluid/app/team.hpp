@@ -2,7 +2,8 @@
 // Rank 0 is the participant: it alone talks to the coupler, with the protocol unchanged, and
 // tells the other ranks (the followers) what to do next by MPI: spread these forces, step,
 // send the root your cells, finish. Every rank builds the same solver (the same bricks and cell
-// ids), keeps the populations of its own bricks and their ghost layer, and sweeps its share; the
+// ids) without populations, allocates those of its own bricks and their ghost layer, reads its
+// start into them (start.hpp: no rank holds the whole lattice's populations), and sweeps its share; the
 // forces are spread on every rank from the same arrays in the same order, so each cell's force
 // sums in the single-process order; the velocities are interpolated on rank 0 from the stencil
 // cells' velocities, which their owners send it after each step. So every number rank 0 sends
@@ -20,6 +21,7 @@
 
 #include "plexus/fluid/ibm.hpp"
 #include "plexus/fluid/solver.hpp"
+#include "start.hpp"
 
 #ifdef PLEXUS_HAVE_MPI
 #include <mpi.h>
@@ -66,12 +68,13 @@ class FluidTeam {
   int size() const { return size_; }
   bool several() const { return size_ > 1; }
 
-  // Rank 0, once its solver holds the populations it starts from (at rest, spun up or restored):
-  // the followers build the same solver, the bricks are shared out, and every rank starts from
-  // rank 0's populations. Collective with follow().
+  // Rank 0, with its solver built (Storage::deferred on several ranks, whole on one): the followers
+  // build the same solver, the bricks are shared out, and every rank loads its part of `from`
+  // (load_start). A rank that fails to load makes rank 0 throw its error (naming the rank); the
+  // followers then wait for rank 0 to end the job. Collective with follow().
   // check_interval: the steps between two stability checks (a reduction over the ranks).
-  void start(const Geometry& geometry, const FluidParams& params, DeltaKernel kernel, FluidSolver& solver,
-             int check_interval);
+  Started start(const Geometry& geometry, const FluidParams& params, DeltaKernel kernel, FluidSolver& solver,
+                int check_interval, const StartFrom& from);
   // The followers' side: build, then obey rank 0 until it says finish. Returns on finish.
   void follow();
 
@@ -95,7 +98,7 @@ class FluidTeam {
   // (datasets `cells`, indices into fluid_slots(), and `states`; attributes steps_done, step,
   // rank, ranks, fluid_cells); returns the files' names once all are written.
   std::vector<std::string> checkpoint(const std::string& dir, std::int64_t step);
-  static std::string checkpoint_file(int rank) { return "fluid_r" + std::to_string(rank) + ".h5"; }
+  static std::string checkpoint_file(int rank) { return rank_file(rank); }
   // Rank 0: the followers finish (BYE, or rank 0 leaves on an error).
   void finish();
 
@@ -108,6 +111,7 @@ class FluidTeam {
   int next_command();
   void step_here(FluidSolver& solver, int check_interval);
   void write_checkpoint(const std::string& dir, std::int64_t step);
+  Started load_here(const StartFrom& from, FluidSolver& solver);
   int rank_ = 0, size_ = 1;
 #ifdef PLEXUS_HAVE_MPI
   MPI_Comm comm_ = MPI_COMM_NULL;

@@ -179,19 +179,20 @@ void validate(const Geometry& geo, const FluidParams& p) {
 template <class L>
 class LbmSolver final : public FluidSolver {
  public:
-  LbmSolver(const Geometry& geometry, const FluidParams& params)
+  LbmSolver(const Geometry& geometry, const FluidParams& params, Storage storage)
       : geo_(geometry), params_(params), relax_(kernels::relaxation(params.tau, params.magic)) {
     has_body_force_ = params_.body_force[0] != 0 || params_.body_force[1] != 0 || params_.body_force[2] != 0;
     build_bricks();
-    f_.resize(stride_ * L::q);
-    for (int i = 0; i < L::q; ++i)  // ghosts and solid lanes: finite values, at rest
-      std::fill(f_.begin() + i * stride_, f_.begin() + (i + 1) * stride_, L::w[i] * params_.rho0);
-    for (std::int32_t cell : fluid_slots_) set_equilibrium(cell, params_.rho0, {0, 0, 0});
+    if (storage == Storage::whole) {
+      allocate(stride_);  // ghosts and solid lanes: finite values, at rest
+      for (std::int32_t cell : fluid_slots_) set_equilibrium(cell, params_.rho0, {0, 0, 0});
+    }
     force_.resize(stride_);
     build_links();
   }
 
   void step() override {
+    require_populations("step");
     held_velocity_.clear();
     if (steps_ % 2 == 0)
       sweep<true>();
@@ -227,21 +228,69 @@ class LbmSolver final : public FluidSolver {
   // rank (the initial one, or what restore() and set_equilibrium() put there on all ranks).
   HaloPlan halo_plan(std::span<const int> owner, int ranks) const override {
     check_owner(owner, ranks);
+    return plan_of(owner, ranks, -1);
+  }
+  HaloPlan halo_plan(std::span<const int> owner, int ranks, int rank) const override {
+    check_owner(owner, ranks);
+    if (rank < 0 || rank >= ranks)
+      throw Error("fluid: halo plan of rank " + std::to_string(rank) + " of " + std::to_string(ranks),
+                  "ask for a rank 0 .. ranks - 1");
+    return plan_of(owner, ranks, rank);
+  }
+
+  // halo_plan() of every rank (only < 0), or the lists from and to `only`: a population only sends
+  // was written by it, one it receives is read by it, so both lie in its held bricks, and the last
+  // writer needs tracking there alone (the accesses of every rank are still enumerated: time as
+  // for the whole plan, the table a rank's share plus its ghost layer).
+  HaloPlan plan_of(std::span<const int> owner, int ranks, int only) const {
     HaloPlan plan;
     plan.ranks = ranks;
     for (auto& s : plan.sends) s.assign(static_cast<std::size_t>(ranks) * ranks, {});
+    std::vector<std::int32_t> tracked;  // storage number -> its number in the table, -1 untracked
+    std::vector<std::uint8_t> near;     // fluid brick -> whether a tracked brick is among its 27
+    std::size_t table_stride = stride_;
+    if (only >= 0) {
+      const std::vector<std::uint32_t> held = held_by(owner, only + 1, only).front();
+      tracked.assign(brick_key_.size(), -1);
+      for (std::size_t k = 0; k < held.size(); ++k) tracked[held[k]] = static_cast<std::int32_t>(k);
+      table_stride = kernels::lanes * held.size();
+      near.assign(rows_.size(), 0);
+      const int row_b = (axis_ + 1) % 3, row_c = (axis_ + 2) % 3;
+      for (std::size_t b = 0; b < rows_.size(); ++b) {
+        const std::array<int, 3> p = brick_position(rows_[b].row[kernels::row_of(0, 0)] / kernels::lanes);
+        for (int dc = -1; dc <= 1 && !near[b]; ++dc)
+          for (int db = -1; db <= 1; ++db)
+            for (int da = -1; da <= 1; ++da)
+              if (tracked[static_cast<std::size_t>(
+                      brick_slot_[brick_key(p[0] + da, wrap_row(p[1] + db, row_b), wrap_row(p[2] + dc, row_c))])] >= 0)
+                near[b] = 1;
+      }
+    }
+    constexpr std::int64_t untracked = -1;
+    const auto entry = [&](std::uint32_t index) -> std::int64_t {
+      if (only < 0) return index;
+      const std::size_t i = index / stride_, slot = index % stride_, brick = slot / kernels::lanes;
+      if (brick >= tracked.size() || tracked[brick] < 0) return untracked;
+      return static_cast<std::int64_t>(i * table_stride + kernels::lanes * static_cast<std::size_t>(tracked[brick]) +
+                                       slot % kernels::lanes);
+    };
     constexpr std::int32_t unwritten = -1;
-    std::vector<std::int32_t> last(L::q * stride_, unwritten);  // rank * phases + phase of the last write
+    std::vector<std::int32_t> last(L::q * table_stride, unwritten);  // rank * phases + phase of the last write
     for (int pass = 0; pass < 2; ++pass)
       for (int phase = 0; phase < HaloPlan::phases; ++phase) {
-        for_each_access(phase, owner, [&](int rank, std::uint32_t index, bool write) {
-          if (write) return;
-          const std::int32_t w = last[index];
-          if (pass == 0 || w == unwritten || w / HaloPlan::phases == rank) return;
+        for_each_access(phase, owner, near, [&](int rank, std::uint32_t index, bool write) {
+          if (write || pass == 0) return;
+          const std::int64_t e = entry(index);
+          if (e == untracked) return;
+          const std::int32_t w = last[static_cast<std::size_t>(e)];
+          if (w == unwritten || w / HaloPlan::phases == rank) return;
+          if (only >= 0 && w / HaloPlan::phases != only && rank != only) return;
           plan.sends[w % HaloPlan::phases][static_cast<std::size_t>(w / HaloPlan::phases) * ranks + rank].push_back(index);
         });
-        for_each_access(phase, owner, [&](int rank, std::uint32_t index, bool write) {
-          if (write) last[index] = rank * HaloPlan::phases + phase;
+        for_each_access(phase, owner, near, [&](int rank, std::uint32_t index, bool write) {
+          if (!write) return;
+          const std::int64_t e = entry(index);
+          if (e != untracked) last[static_cast<std::size_t>(e)] = rank * HaloPlan::phases + phase;
         });
       }
     for (auto& s : plan.sends)
@@ -301,20 +350,64 @@ class LbmSolver final : public FluidSolver {
 
   void hold_velocity(std::int32_t cell, const std::array<double, 3>& u) override { held_velocity_[cell] = u; }
 
-  std::vector<double> whole_populations(std::span<const double> states) const override {
-    if (states.size() != L::q * fluid_slots_.size())
-      throw Error("fluid: " + std::to_string(states.size()) + " state values for " + std::to_string(fluid_slots_.size()) +
-                      " fluid cells of " + std::to_string(L::q) + " populations",
-                  "gather every fluid cell's state (FluidRanks::gather_states)");
-    std::vector<double> whole(L::q * stride_);
-    for (int i = 0; i < L::q; ++i)
-      std::fill(whole.begin() + i * stride_, whole.begin() + (i + 1) * stride_, L::w[i] * params_.rho0);
-    std::vector<std::uint32_t> slots;
-    for (std::size_t k = 0; k < fluid_slots_.size(); ++k) {
-      state_slots(fluid_slots_[k], slots);
-      for (int i = 0; i < L::q; ++i) whole[slots[i]] = states[L::q * k + i];
+  void restore_rest(std::int64_t steps_done) override {
+    require_populations("restart");
+    if (steps_done < 0) throw Error("fluid checkpoint: step count " + std::to_string(steps_done), "restart from an intact checkpoint");
+    const std::size_t n = f_.size() / L::q;
+    for (int i = 0; i < L::q; ++i) std::fill(f_.begin() + i * n, f_.begin() + (i + 1) * n, L::w[i] * params_.rho0);
+    steps_ = steps_done;
+    held_velocity_.clear();
+  }
+
+  std::size_t restore_cells(std::span<const std::int64_t> cells, std::span<const double> states) override {
+    require_populations("restart");
+    if (states.size() != L::q * cells.size())
+      throw Error("fluid checkpoint: " + std::to_string(states.size()) + " state values for " +
+                      std::to_string(cells.size()) + " cells of " + std::to_string(L::q) + " populations",
+                  "restart with the lattice the checkpoint was written with");
+    std::size_t taken = 0;
+    for (std::size_t k = 0; k < cells.size(); ++k) {
+      if (cells[k] < 0 || static_cast<std::size_t>(cells[k]) >= fluid_slots_.size())
+        throw Error("fluid checkpoint: cell " + std::to_string(cells[k]) + " outside the " +
+                        std::to_string(fluid_slots_.size()) + " fluid cells",
+                    "restart from an intact checkpoint of this scene");
+      const std::int32_t cell = fluid_slots_[static_cast<std::size_t>(cells[k])];
+      if (!owns(cell)) continue;
+      for (int i = 0; i < L::q; ++i) f_[stored_index(read_index(cell, i))] = states[L::q * k + i];
+      ++taken;
     }
-    return whole;
+    return taken;
+  }
+
+  // Held bricks keep the storage order, so a piece of the whole storage spanning held bricks
+  // b0 .. b1 of one direction holds each of them at the same offset as its brick number from b0.
+  void restore_pieces(std::int64_t steps_done, const ReadPopulations& read, std::size_t piece) override {
+    require_populations("restart");
+    if (steps_done < 0) throw Error("fluid checkpoint: step count " + std::to_string(steps_done), "restart from an intact checkpoint");
+    piece = std::max<std::size_t>(piece, kernels::lanes);
+    if (!distributed_) {
+      for (std::size_t at = 0; at < f_.size(); at += piece)
+        read(at, std::span<double>(f_.data() + at, std::min(piece, f_.size() - at)));
+    } else {
+      std::vector<std::uint32_t> held;
+      for (std::size_t b = 0; b < held_brick_.size(); ++b)
+        if (held_brick_[b] >= 0) held.push_back(static_cast<std::uint32_t>(b));
+      std::vector<double> buffer;
+      const std::size_t span = piece / kernels::lanes;  // bricks a piece spans
+      for (int i = 0; i < L::q; ++i)
+        for (std::size_t k0 = 0; k0 < held.size();) {
+          std::size_t k1 = k0 + 1;
+          while (k1 < held.size() && held[k1] < held[k0] + span) ++k1;
+          buffer.resize(kernels::lanes * (held[k1 - 1] - held[k0] + 1));
+          read(i * stride_ + kernels::lanes * held[k0], buffer);
+          for (std::size_t k = k0; k < k1; ++k)
+            std::copy_n(buffer.begin() + kernels::lanes * (held[k] - held[k0]), kernels::lanes,
+                        f_.begin() + i * held_stride_ + kernels::lanes * k);
+          k0 = k1;
+        }
+    }
+    steps_ = steps_done;
+    held_velocity_.clear();
   }
 
   std::int64_t steps_done() const override { return steps_; }
@@ -347,12 +440,14 @@ class LbmSolver final : public FluidSolver {
   }
 
   void set_equilibrium(std::int32_t cell, double rho, const std::array<double, 3>& u) override {
+    require_populations("equilibrium");
     if (!owns(cell)) not_here(cell, "equilibrium");
     for (int i = 0; i < L::q; ++i) f_[stored_index(read_index(cell, i))] = kernels::equilibrium<L>(i, rho, u.data());
   }
 
   void change_relaxation(double tau) override {
     if (!(tau > 0.5)) throw Error("fluid: relaxation time tau = " + num(tau) + " must exceed 1/2", "choose tau > 0.5");
+    require_populations("relaxation change");
     FluidParams next = params_;
     next.tau = tau;
     const auto odd_tau = [&](const FluidParams& p) {
@@ -476,12 +571,15 @@ class LbmSolver final : public FluidSolver {
     r.outlet_cells = outlet_cells_.size();
     r.held_bricks = distributed_ ? (f_.size() / L::q - 16) / kernels::lanes : brick_key_.size();
     r.population_bytes = f_.size() * sizeof(double);
+    r.peak_population_bytes = peak_population_bytes_;
+    r.stored_populations = L::q * stride_;
     return r;
   }
 
   // The whole storage's populations (a checkpoint; populations() itself before distribute(), to
   // set the step count); a distributed solver keeps its held bricks'.
   void restore(std::span<const double> populations, std::int64_t steps_done) override {
+    require_populations("restart");
     if (populations.size() != L::q * stride_ || steps_done < 0)
       throw Error("fluid checkpoint: " + std::to_string(populations.size()) + " populations at step " +
                       std::to_string(steps_done) + " for a solver storing " + std::to_string(L::q * stride_),
@@ -496,10 +594,24 @@ class LbmSolver final : public FluidSolver {
                         f_.begin() + i * held_stride_ + kernels::lanes * held_brick_[brick]);
     }
     steps_ = steps_done;
+    held_velocity_.clear();
   }
 
  private:
   bool owns(std::int32_t cell) const { return !distributed_ || owner_[brick_of(cell)] == rank_; }
+  void require_populations(const char* what) const {
+    if (f_.empty())
+      throw Error(std::string("fluid: ") + what + " on a solver built without populations (Storage::deferred)",
+                  "distribute() it first: that allocates the populations of its held bricks");
+  }
+  // The populations: `stride` slots a direction, every one at rest (the equilibrium of rho0, u = 0).
+  void allocate(std::size_t stride) {
+    decltype(f_)().swap(f_);  // the old array goes first: the new one never comes on top of it
+    f_.resize(L::q * stride);
+    for (int i = 0; i < L::q; ++i)
+      std::fill(f_.begin() + i * stride, f_.begin() + (i + 1) * stride, L::w[i] * params_.rho0);
+    peak_population_bytes_ = std::max(peak_population_bytes_, f_.size() * sizeof(double));
+  }
   [[noreturn]] void not_here(std::int32_t cell, const char* what) const {
     const std::array<int, 3> p = coordinates(cell);
     throw Error("fluid rank " + std::to_string(rank_) + ": the " + what + " of cell (" + std::to_string(p[0]) + ", " +
@@ -528,8 +640,11 @@ class LbmSolver final : public FluidSolver {
             keep(r, static_cast<std::size_t>(
                         brick_slot_[brick_key(p[0] + da, wrap_row(p[1] + db, row_b), wrap_row(p[2] + dc, row_c))]));
     }
+    // A sweep reads and writes only in the 27 bricks around the swept one (kept above): the link
+    // and outlet phases alone reach farther.
     for (int phase = 0; phase < HaloPlan::phases; ++phase)
-      for_each_access(phase, owner, [&](int r, std::uint32_t index, bool) { keep(r, index % stride_ / kernels::lanes); });
+      if (phase % 3 != 0)
+        for_each_access(phase, owner, {}, [&](int r, std::uint32_t index, bool) { keep(r, index % stride_ / kernels::lanes); });
     std::vector<std::vector<std::uint32_t>> held(static_cast<std::size_t>(count));
     for (int k = 0; k < count; ++k)
       for (std::size_t brick = 0; brick < bricks; ++brick)
@@ -540,18 +655,23 @@ class LbmSolver final : public FluidSolver {
   // From now on only `held` bricks' populations (storage numbers, ascending): in that order, so
   // that the bricks of a row, consecutive in the whole storage, stay consecutive (the sweep's
   // shifted loads read the next brick of the row).
+  // A solver built with Storage::deferred has no populations yet: its held bricks' start at rest.
   void hold(const std::vector<std::uint32_t>& held) {
     held_brick_.assign(brick_key_.size(), -1);
     for (std::size_t k = 0; k < held.size(); ++k) held_brick_[held[k]] = static_cast<std::int32_t>(k);
     held_stride_ = kernels::lanes * held.size() + 16;  // padded as build_bricks() pads stride_
-    std::vector<double, HugePageAllocator<double>> f(L::q * held_stride_);
-    for (int i = 0; i < L::q; ++i) {
-      std::fill(f.begin() + i * held_stride_, f.begin() + (i + 1) * held_stride_, L::w[i] * params_.rho0);
-      for (std::size_t k = 0; k < held.size(); ++k)
-        std::copy_n(f_.begin() + i * stride_ + kernels::lanes * held[k], kernels::lanes,
-                    f.begin() + i * held_stride_ + kernels::lanes * k);
+    if (f_.empty()) {
+      allocate(held_stride_);
+    } else {
+      std::vector<double, HugePageAllocator<double>> f(L::q * held_stride_);
+      for (int i = 0; i < L::q; ++i) {
+        std::fill(f.begin() + i * held_stride_, f.begin() + (i + 1) * held_stride_, L::w[i] * params_.rho0);
+        for (std::size_t k = 0; k < held.size(); ++k)
+          std::copy_n(f_.begin() + i * stride_ + kernels::lanes * held[k], kernels::lanes,
+                      f.begin() + i * held_stride_ + kernels::lanes * k);
+      }
+      f_ = std::move(f);
     }
-    f_ = std::move(f);
     distributed_ = true;
   }
 
@@ -571,12 +691,16 @@ class LbmSolver final : public FluidSolver {
   // cell. The sweep reads and writes exactly what collide_stream_brick does for the fluid lanes
   // (lbm_sweep.hpp; the other lanes are loaded but never stored). The links with a delta read what
   // their own brick wrote in the same phase: only their writes are listed.
+  // sweep_only: the fluid bricks whose sweep is visited (all if empty; the sweep of a brick
+  // touches only the 27 bricks around it).
   template <class Visit>
-  void for_each_access(int phase, std::span<const int> owner, Visit&& visit) const {
+  void for_each_access(int phase, std::span<const int> owner, std::span<const std::uint8_t> sweep_only,
+                       Visit&& visit) const {
     const bool even = phase < 3;
     const auto index = [](std::size_t v) { return static_cast<std::uint32_t>(v); };
     if (phase % 3 == 0) {
       for (std::size_t b = 0; b < rows_.size(); ++b) {
+        if (!sweep_only.empty() && !sweep_only[b]) continue;
         const int r = owner[b];
         const kernels::BrickRows& rows = rows_[b];
         const std::size_t own = rows.row[kernels::row_of(0, 0)];
@@ -689,6 +813,7 @@ class LbmSolver final : public FluidSolver {
   }
 
   kernels::Moments cell_moments(std::int32_t cell) const {
+    require_populations("moments");
     double f[L::q], g[3];
     for (int i = 0; i < L::q; ++i) f[i] = f_[stored_index(read_index(cell, i))];
     return kernels::moments<L>(f, cell_force(cell, g));
@@ -1062,6 +1187,7 @@ class LbmSolver final : public FluidSolver {
   std::vector<std::int32_t> fluid_slots_;      // the fluid cells' slots, in storage order
   std::size_t stride_ = 0;                     // distance between the arrays of two directions
   std::vector<double, HugePageAllocator<double>> f_;
+  std::size_t peak_population_bytes_ = 0;      // StorageReport::peak_population_bytes
   std::vector<Link> links_;                    // periodic, closed after the sweep
   std::vector<std::uint32_t> link_brick_;      // the fluid brick of each periodic link's cell
   static constexpr std::uint32_t no_walls = std::numeric_limits<std::uint32_t>::max();
@@ -1108,7 +1234,10 @@ std::optional<Instability> FluidSolver::instability(const WorstCell&) const { no
 std::vector<std::vector<std::uint32_t>> FluidSolver::held_bricks(std::span<const int>, int) const { not_distributable(); }
 std::size_t FluidSolver::stored_index(std::size_t whole) const { return whole; }
 void FluidSolver::hold_velocity(std::int32_t, const std::array<double, 3>&) { not_distributable(); }
-std::vector<double> FluidSolver::whole_populations(std::span<const double>) const { not_distributable(); }
+HaloPlan FluidSolver::halo_plan(std::span<const int>, int, int) const { not_distributable(); }
+void FluidSolver::restore_rest(std::int64_t) { not_distributable(); }
+std::size_t FluidSolver::restore_cells(std::span<const std::int64_t>, std::span<const double>) { not_distributable(); }
+void FluidSolver::restore_pieces(std::int64_t, const ReadPopulations&, std::size_t) { not_distributable(); }
 
 std::size_t HaloPlan::populations_per_step() const {
   std::size_t n = 0;
@@ -1129,10 +1258,10 @@ Decomposition decompose(const FluidSolver& solver, int ranks) {
   return best;
 }
 
-std::unique_ptr<FluidSolver> make_solver(const Geometry& geometry, const FluidParams& params) {
+std::unique_ptr<FluidSolver> make_solver(const Geometry& geometry, const FluidParams& params, Storage storage) {
   validate(geometry, params);
-  if (params.lattice == LatticeKind::D3Q19) return std::make_unique<LbmSolver<D3Q19>>(geometry, params);
-  return std::make_unique<LbmSolver<D3Q27>>(geometry, params);
+  if (params.lattice == LatticeKind::D3Q19) return std::make_unique<LbmSolver<D3Q19>>(geometry, params, storage);
+  return std::make_unique<LbmSolver<D3Q27>>(geometry, params, storage);
 }
 
 }  // namespace plexus::fluid

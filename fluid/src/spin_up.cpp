@@ -14,16 +14,21 @@
 namespace plexus::fluid {
 
 std::pair<double, int> flux_uniformity(const FluidSolver& fluid) {
-  const int nx = fluid.geometry().nx;
-  const double inlet = fluid.flow_rate(0);
+  std::vector<double> rates(static_cast<std::size_t>(fluid.geometry().nx));
+  for (std::size_t x = 0; x < rates.size(); ++x) rates[x] = fluid.flow_rate(static_cast<int>(x));
+  return flux_uniformity(rates);
+}
+
+std::pair<double, int> flux_uniformity(std::span<const double> rates) {
+  const double inlet = rates.empty() ? 0 : rates[0];
   if (!(std::abs(inlet) > 0)) return {std::numeric_limits<double>::infinity(), 0};
   double worst = 0;
   int at = 0;
-  for (int x = 1; x < nx; ++x) {
-    const double d = std::abs(fluid.flow_rate(x) / inlet - 1);
+  for (std::size_t x = 1; x < rates.size(); ++x) {
+    const double d = std::abs(rates[x] / inlet - 1);
     if (!(d <= worst)) {
       worst = d;
-      at = x;
+      at = static_cast<int>(x);
     }
   }
   return {worst, at};

@@ -2,7 +2,7 @@
 # bit for bit. Only with PLEXUS_MPI; oversubscribed (this machine has 2 cores), one thread a rank.
 if(PLEXUS_MPI)
   add_executable(fluid-ranks-check ${CMAKE_CURRENT_LIST_DIR}/ranks/fluid_ranks_check.cpp)
-  target_link_libraries(fluid-ranks-check PRIVATE plexus::fluid_mpi plexus::common CLI11::CLI11 plexus::options)
+  target_link_libraries(fluid-ranks-check PRIVATE plexus::fluid_mpi plexus::fluid_start plexus::io plexus::common CLI11::CLI11 plexus::options)
   # name | geometry | steps | extra arguments (comma separated)
   set(PLEXUS_RANKS_CASES
       "dense|dense|21|"
@@ -50,6 +50,37 @@ if(PLEXUS_MPI)
       set_tests_properties(fluid_ranks_storage_${name}_${n} PROPERTIES LABELS integration TIMEOUT 120
                            ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1;OMP_WAIT_POLICY=PASSIVE")
     endforeach()
+  endforeach()
+endif()
+
+# Restarts (fluid-ranks-check --checkpoint, --restart) against the uninterrupted run, bit for bit,
+# and each rank's largest population array within its share and ghost layer (restart.cmake):
+# channel_poiseuille from 2 rank files on 1, 2 and 3 ranks (the same count reads its own file), and
+# the pillar channel from 3 rank files of bricks dealt round robin on 3 ranks (files of another
+# decomposition: every rank reads every file) and 2; each also from one process's fluid.h5.
+if(PLEXUS_MPI)
+  foreach(entry IN ITEMS "channel|${PROJECT_SOURCE_DIR}/configs/channel_poiseuille.toml|21|9||2|1,2,3"
+                         "pillars|${PROJECT_SOURCE_DIR}/configs/pillars_channel.toml|15|8|--dx=2 um|3|3,2")
+    string(REPLACE "|" ";" parts "${entry}")
+    list(GET parts 0 name)
+    list(GET parts 1 geometry)
+    list(GET parts 2 steps)
+    list(GET parts 3 at)
+    list(GET parts 4 extra)
+    list(GET parts 5 write_ranks)
+    list(GET parts 6 restart_ranks)
+    set(write_extra "")
+    if(name STREQUAL "pillars")
+      set(write_extra "--round-robin")
+    endif()
+    add_test(NAME fluid_ranks_restart_${name}
+             COMMAND ${CMAKE_COMMAND} -DCHECK=$<TARGET_FILE:fluid-ranks-check> -DMPIEXEC=${MPIEXEC_EXECUTABLE}
+                     -DGEOMETRY=${geometry} -DSTEPS=${steps} -DAT=${at} "-DEXTRA=${extra}" -DWRITE_RANKS=${write_ranks}
+                     "-DWRITE_EXTRA=${write_extra}" -DRANKS=${restart_ranks}
+                     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/fluid_ranks_restart_${name}
+                     -P ${CMAKE_CURRENT_LIST_DIR}/ranks/restart.cmake)
+    set_tests_properties(fluid_ranks_restart_${name} PROPERTIES LABELS integration TIMEOUT 300
+                         ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1;OMP_WAIT_POLICY=PASSIVE")
   endforeach()
 endif()
 

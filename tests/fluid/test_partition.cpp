@@ -139,3 +139,62 @@ TEST(HaloPlan, DecomposeTakesTheCurveWithTheSmallerHalo) {
   EXPECT_NE(halo(cells), halo(rows));
   EXPECT_EQ(chosen.curve, halo(cells) <= halo(rows) ? Curve::cells : Curve::rows);
 }
+
+// A rank's own plan (tracking only the populations of its held bricks) has the whole plan's lists
+// from and to that rank, and no others: the pillar channel with periodic ends on 3 ranks and the
+// bricks dealt out round robin (every kind of link crosses ranks), both brick axes. Mutation
+// run: skipping the reads of other ranks (only `rank`'s accesses recorded) -> the lists from the
+// rank differ and this fails.
+TEST(HaloPlan, ARanksOwnPlanHasTheWholePlansListsOfThatRank) {
+  const std::vector<Pillar> pillars{{20, 12, 5}};
+  Geometry geo = pillar_channel({48, 24, 6}, pillars, true, periodic_ends());
+  for (int axis : {0, 2}) {
+    FluidParams p;
+    p.tau = 0.8;
+    p.brick_axis = axis;
+    auto solver = make_solver(geo, p, Storage::deferred);
+    std::vector<int> dealt(solver->fluid_bricks().size());
+    for (std::size_t b = 0; b < dealt.size(); ++b) dealt[b] = static_cast<int>(b % 3);
+    for (const std::vector<int>& owner : {decompose(*solver, 3).owner, dealt}) {
+      const HaloPlan whole = solver->halo_plan(owner, 3);
+      for (int rank = 0; rank < 3; ++rank) {
+        const HaloPlan mine = solver->halo_plan(owner, 3, rank);
+        for (int phase = 0; phase < HaloPlan::phases; ++phase)
+          for (int from = 0; from < 3; ++from)
+            for (int to = 0; to < 3; ++to) {
+              if (from == rank || to == rank) {
+                EXPECT_EQ(mine.between(phase, from, to), whole.between(phase, from, to))
+                    << "axis " << axis << " rank " << rank << " phase " << phase << " " << from << " -> " << to;
+              } else {
+                EXPECT_TRUE(mine.between(phase, from, to).empty());
+              }
+            }
+      }
+    }
+  }
+}
+
+// Storage::deferred: no populations until distribute(), then only the held bricks', at rest; the
+// solver's high-water mark never saw the whole storage. Mutation run: the constructor allocating
+// the whole storage anyway -> the peak is the whole storage's and this fails.
+TEST(HaloPlan, ADeferredSolverAllocatesOnlyItsHeldBricks) {
+  const std::vector<Pillar> pillars{{20, 12, 5}};
+  Geometry geo = pillar_channel({48, 24, 6}, pillars, true, periodic_ends());
+  FluidParams p;
+  p.tau = 0.8;
+  auto solver = make_solver(geo, p, Storage::deferred);
+  EXPECT_EQ(solver->storage().peak_population_bytes, 0u);
+  EXPECT_THROW(solver->step(), plexus::Error);
+  const Decomposition d = decompose(*solver, 3);
+  const std::vector<std::vector<std::uint32_t>> held = solver->held_bricks(d.owner, 3);
+  solver->distribute(d.owner, 1, nullptr);
+  const std::size_t q = 27, bytes = q * (8 * held[1].size() + 16) * sizeof(double);
+  EXPECT_EQ(solver->storage().population_bytes, bytes);
+  EXPECT_EQ(solver->storage().peak_population_bytes, bytes);
+  EXPECT_LT(bytes, solver->storage().stored_populations * sizeof(double));
+  for (std::int32_t cell : solver->fluid_slots()) {
+    if (d.owner[solver->brick_of(cell)] == 1) {
+      EXPECT_DOUBLE_EQ(solver->density(cell), p.rho0);
+    }
+  }
+}

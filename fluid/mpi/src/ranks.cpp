@@ -19,22 +19,48 @@ void check(int code, const char* what) {
               "check the MPI installation and that every rank runs the same scene");
 }
 
+// The populations every rank sends per step of the two-step cycle, summed (HaloPlan::populations_per_step
+// of the whole plan): each rank counts the lists from itself.
+std::size_t populations_per_step(MPI_Comm comm, const HaloPlan& plan, int rank) {
+  std::uint64_t n = 0;
+  for (int phase = 0; phase < HaloPlan::phases; ++phase)
+    for (int to = 0; to < plan.ranks; ++to) n += plan.between(phase, rank, to).size();
+  check(MPI_Allreduce(MPI_IN_PLACE, &n, 1, MPI_UINT64_T, MPI_SUM, comm), "MPI_Allreduce of the halo size");
+  return static_cast<std::size_t>(n / 2);
+}
+
+// decompose() of solver.hpp without the whole storage's table on any rank: each rank plans only
+// its own lists (FluidSolver::halo_plan for one rank) for both curves, the ranks sum the halos, so
+// every rank keeps the same curve as decompose() and the same lists as the whole plan's.
 HaloPlan plan_of(MPI_Comm comm, FluidSolver& solver, std::span<const int> owner, Decomposition& d) {
-  int size = 1;
+  int size = 1, rank = 0;
   MPI_Comm_size(comm, &size);
+  MPI_Comm_rank(comm, &rank);
   const std::vector<BrickWeight> bricks = solver.fluid_bricks();
-  d = decompose(solver, size);
-  if (!owner.empty()) {
-    if (owner.size() != bricks.size())
-      throw Error("fluid MPI: " + std::to_string(owner.size()) + " owners for " + std::to_string(bricks.size()) +
-                      " fluid bricks",
-                  "give one rank per fluid brick of the solver");
-    d.owner.assign(owner.begin(), owner.end());
-    d.cells_per_rank.assign(static_cast<std::size_t>(size), 0);
-    for (std::size_t b = 0; b < bricks.size(); ++b)
-      d.cells_per_rank.at(static_cast<std::size_t>(d.owner[b])) += static_cast<std::size_t>(bricks[b].fluid_cells);
+  const int axis = solver.storage().brick_axis;
+  if (owner.empty()) {
+    d = decompose_bricks(bricks, size, axis, Curve::cells);
+    HaloPlan plan = solver.halo_plan(d.owner, size, rank);
+    if (size == 1) return plan;
+    Decomposition rows = decompose_bricks(bricks, size, axis, Curve::rows);
+    HaloPlan other = solver.halo_plan(rows.owner, size, rank);
+    const std::size_t over_cells = populations_per_step(comm, plan, rank);
+    if (populations_per_step(comm, other, rank) < over_cells) {
+      d = std::move(rows);
+      return other;
+    }
+    return plan;
   }
-  return solver.halo_plan(d.owner, size);
+  if (owner.size() != bricks.size())
+    throw Error("fluid MPI: " + std::to_string(owner.size()) + " owners for " + std::to_string(bricks.size()) +
+                    " fluid bricks",
+                "give one rank per fluid brick of the solver");
+  d = decompose_bricks(bricks, size, axis, Curve::cells);
+  d.owner.assign(owner.begin(), owner.end());
+  d.cells_per_rank.assign(static_cast<std::size_t>(size), 0);
+  for (std::size_t b = 0; b < bricks.size(); ++b)
+    d.cells_per_rank.at(static_cast<std::size_t>(d.owner[b])) += static_cast<std::size_t>(bricks[b].fluid_cells);
+  return solver.halo_plan(d.owner, size, rank);
 }
 
 int rank_of(MPI_Comm comm) {
@@ -96,7 +122,7 @@ FluidRanks::FluidRanks(MPI_Comm comm, FluidSolver& solver, std::span<const int> 
     : comm_(comm), solver_(solver), rank_(rank_of(comm)), plan_(plan_of(comm, solver, owner, decomposition_)),
       halo_(comm, plan_) {
   MPI_Comm_size(comm, &size_);
-  halo_per_step_ = plan_.populations_per_step();
+  halo_per_step_ = populations_per_step(comm, plan_, rank_);
   std::vector<std::uint32_t> slots;
   solver_.state_slots(solver_.fluid_slots().front(), slots);
   q_ = slots.size();
@@ -215,18 +241,6 @@ WorstCell FluidRanks::worst_cell() {
   MPI_Type_free(&type);
   check(code, "MPI_Allreduce of the stability check");
   return worst;
-}
-
-void broadcast_populations(MPI_Comm comm, FluidSolver& solver, int root) {
-  const std::span<double> f = solver.mutable_populations();
-  std::int64_t steps = solver.steps_done();
-  check(MPI_Bcast(&steps, 1, MPI_INT64_T, root, comm), "MPI_Bcast of the step count");
-  // In pieces of at most 2^30 values (MPI counts are int).
-  constexpr std::size_t piece = std::size_t(1) << 30;
-  for (std::size_t at = 0; at < f.size(); at += piece)
-    check(MPI_Bcast(f.data() + at, static_cast<int>(std::min(piece, f.size() - at)), MPI_DOUBLE, root, comm),
-          "MPI_Bcast of the populations");
-  if (rank_of(comm) != root) solver.restore(f, steps);  // the populations are in place: the step count
 }
 
 }  // namespace plexus::fluid

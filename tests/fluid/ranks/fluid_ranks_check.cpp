@@ -1,5 +1,6 @@
 // The fluid on N MPI ranks against one process, bit for bit (tests/fluid/mpi.cmake).
 //   fluid-ranks-check GEOMETRY --steps N --out FILE [--serial] [--capsule] [--round-robin] [--storage]
+//                     [--checkpoint DIR --at S] [--restart DIR]
 // GEOMETRY: `dense` (a periodic box with a body force, D3Q27 BGK), `dense19` (the same, D3Q19
 // TRT), or a scene file (its fluid: lattice, collision, tau, boundaries; `--dx` overrides the
 // scene's). Every cell starts from the equilibrium of a smooth density and velocity wave. --capsule adds a sphere of immersed-boundary points near the box centre, spread and
@@ -11,7 +12,12 @@
 // the state (the populations the next step reads) of every fluid cell in storage order, the
 // velocity and density fields, the stability check's worst cell, and with --capsule the
 // interpolated velocities of every step;
-// two runs agree if and only if the files are byte for byte equal.
+// two runs agree if and only if the files are byte for byte equal. --checkpoint DIR --at S: after
+// S steps the run writes DIR/fluid.h5 (--serial: one process's populations, as plexus-fluid's
+// fluid.h5) or each rank DIR/fluid_r<k>.h5 (FluidTeam::checkpoint's files) and goes on; --restart DIR
+// starts from that checkpoint instead (load_start, as plexus-fluid restarts) and runs to N steps.
+// Without --serial the solver is built without populations (Storage::deferred) and each rank
+// allocates, initialises or loads only its own bricks.
 #include <mpi.h>
 
 #include <CLI/CLI.hpp>
@@ -25,9 +31,11 @@
 #include "plexus/common/config.hpp"
 #include "plexus/common/error.hpp"
 #include "plexus/fluid/ibm.hpp"
+#include "plexus/io/checkpoint.hpp"
 #include "plexus/fluid/ranks.hpp"
 #include "plexus/fluid/scene.hpp"
 #include "plexus/fluid/solver.hpp"
+#include "start.hpp"
 
 using namespace plexus;
 using namespace plexus::fluid;
@@ -46,14 +54,17 @@ Geometry dense_box() {
 
 void append(std::vector<double>& out, std::span<const double> v) { out.insert(out.end(), v.begin(), v.end()); }
 
-// --storage: the populations each rank holds (as its solver reports them) against one process's,
-// S1: at most S1 (1 + imbalance) / N for its share plus its ghost layer, the bricks it holds but
-// does not own as the partition reports them (held_bricks(), each Q 8 lanes doubles), plus the
-// padding of one array (16 slots a direction). Exits 1 naming the rank that holds more.
-// Mutation run (docs/fluid.md): FluidSolver::distribute() keeping the whole array (hold() of every
-// stored brick) fails on every rank.
-int check_storage(const FluidSolver& solver, std::size_t whole_bytes, const Decomposition& d, int rank, int size) {
-  const std::uint64_t mine = solver.storage().population_bytes;
+// --storage: the largest population array each rank ever allocated (StorageReport::
+// peak_population_bytes: at start-up, at a restart and after) against one process's, S1: at most
+// S1 (1 + imbalance) / N for its share plus its ghost layer, the bricks it holds but does not own
+// as the partition reports them (held_bricks(), each Q 8 lanes doubles), plus the padding of one
+// array (16 slots a direction). Exits 1 naming the rank that holds more.
+// Mutations run (docs/fluid.md): FluidSolver::distribute() keeping the whole array (hold() of every
+// stored brick) fails on every rank; so does building the whole solver and then distributing it
+// (make_solver ignoring Storage::deferred: the start-up before this check was added).
+int check_storage(const FluidSolver& solver, const Decomposition& d, int rank, int size) {
+  const std::uint64_t mine = solver.storage().peak_population_bytes;
+  const std::size_t whole_bytes = solver.storage().stored_populations * sizeof(double);  // one process's
   std::vector<std::uint64_t> held_bytes(static_cast<std::size_t>(size));
   MPI_Gather(&mine, 1, MPI_UINT64_T, held_bytes.data(), 1, MPI_UINT64_T, 0, MPI_COMM_WORLD);
   if (rank != 0) return 0;
@@ -67,7 +78,7 @@ int check_storage(const FluidSolver& solver, std::size_t whole_bytes, const Deco
     const std::size_t ghost = held[r].size() - owned[r];
     const double share = double(whole_bytes) * (1 + d.imbalance()) / size, halo = brick_bytes * double(ghost);
     const double bound = share + halo + padding;
-    std::printf("fluid-ranks-check: rank %d holds %.1f KiB of populations (one process %.1f KiB: %.3f); its share "
+    std::printf("fluid-ranks-check: rank %d held at most %.1f KiB of populations (one process %.1f KiB: %.3f); its share "
                 "1/%d %s %.1f KiB, its ghost layer %zu bricks %.1f KiB (%.3f of one process): bound %.1f KiB\n",
                 r, held_bytes[r] / 1024.0, whole_bytes / 1024.0, double(held_bytes[r]) / double(whole_bytes), size,
                 d.imbalance() > 0 ? "(with the imbalance)" : "", share / 1024, ghost, halo / 1024, halo / double(whole_bytes),
@@ -83,7 +94,8 @@ int check_storage(const FluidSolver& solver, std::size_t whole_bytes, const Deco
 int run(int argc, char** argv) {
   CLI::App app{"fluid-ranks-check"};
   std::string geometry_name, out_file, dx;
-  int steps = 10;
+  int steps = 10, at = -1;
+  std::string checkpoint_dir, restart_dir;
   bool serial = false, capsule = false, round_robin = false, storage = false;
   app.add_option("geometry", geometry_name)->required();
   app.add_option("--steps", steps);
@@ -93,6 +105,9 @@ int run(int argc, char** argv) {
   app.add_flag("--capsule", capsule);
   app.add_flag("--round-robin", round_robin, "fluid brick b on rank b mod N, not the balanced decomposition");
   app.add_flag("--storage", storage, "check each rank's population storage against its share and halo");
+  app.add_option("--checkpoint", checkpoint_dir, "write a checkpoint into this directory after --at steps");
+  app.add_option("--at", at);
+  app.add_option("--restart", restart_dir, "start from the checkpoint in this directory");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -121,17 +136,9 @@ int run(int argc, char** argv) {
   int rank = 0, size = 1;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
   MPI_Comm_size(MPI_COMM_WORLD, &size);
-  auto solver = make_solver(geo, params);
-  // Every cell off the rest state from the start (the same on every rank): a population that
-  // crosses a cut then differs from its neighbour's from step 0, and an exchange left out shows.
-  // An inlet-driven scene started at rest is uniform far from the inlet for many steps.
-  for (std::int32_t cell : solver->fluid_slots()) {
-    const std::array<int, 3> p = solver->coordinates(cell);
-    const auto wave = [&](double a, double b, double c) { return std::sin(a * p[0] + b * p[1] + c * p[2] + 0.3); };
-    solver->set_equilibrium(cell, params.rho0 * (1 + 1e-3 * wave(0.7, 1.3, 0.4)),
-                            {1e-3 * wave(0.5, 0.9, 1.7), 1e-3 * wave(1.1, 0.3, 0.8), 1e-3 * wave(0.2, 1.9, 0.6)});
-  }
-  const std::size_t whole_bytes = solver->storage().population_bytes;  // one process's
+  if (capsule && !(checkpoint_dir.empty() && restart_dir.empty()))
+    throw Error("fluid-ranks-check: --capsule with a checkpoint", "checkpoint and restart without the capsule");
+  auto solver = make_solver(geo, params, serial ? Storage::whole : Storage::deferred);
   std::unique_ptr<FluidRanks> ranks;
   if (!serial) {
     std::vector<int> owner;  // round robin: nearly every link of every brick crosses ranks
@@ -139,17 +146,38 @@ int run(int argc, char** argv) {
       for (std::size_t b = 0; b < solver->fluid_bricks().size(); ++b) owner.push_back(static_cast<int>(b % size));
     ranks = std::make_unique<FluidRanks>(MPI_COMM_WORLD, *solver, owner);
   }
-  if (rank == 0 && ranks) {
-    std::printf("fluid-ranks-check: %d ranks, %zu fluid cells, imbalance %.4f, halo %zu populations per step;"
-                " per phase:", size, solver->fluid_cells(), ranks->decomposition().imbalance(),
-                ranks->halo_populations_per_step());
-    const HaloPlan plan = solver->halo_plan(ranks->decomposition().owner, size);
-    for (const auto& phase : plan.sends) {
-      std::size_t n = 0;
-      for (const auto& list : phase) n += list.size();
-      std::printf(" %zu", n);
+  const auto owns = [&](std::int32_t cell) { return !ranks || ranks->decomposition().owner[solver->brick_of(cell)] == rank; };
+  if (!restart_dir.empty()) {
+    const bool whole = std::filesystem::exists(std::filesystem::path(restart_dir) / "fluid.h5");
+    const StartFrom from{whole ? StartFrom::whole_file : StartFrom::rank_files,
+                         whole ? std::filesystem::path(restart_dir) / "fluid.h5" : std::filesystem::path(restart_dir)};
+    const std::size_t owned = ranks ? ranks->decomposition().cells_per_rank[static_cast<std::size_t>(rank)] : solver->fluid_cells();
+    load_start(from, *solver, rank, size, owned);
+  } else {
+    // Every cell off the rest state from the start (the same on every rank): a population that
+    // crosses a cut then differs from its neighbour's from step 0, and an exchange left out shows.
+    // An inlet-driven scene started at rest is uniform far from the inlet for many steps.
+    for (std::int32_t cell : solver->fluid_slots()) {
+      if (!owns(cell)) continue;
+      const std::array<int, 3> p = solver->coordinates(cell);
+      const auto wave = [&](double a, double b, double c) { return std::sin(a * p[0] + b * p[1] + c * p[2] + 0.3); };
+      solver->set_equilibrium(cell, params.rho0 * (1 + 1e-3 * wave(0.7, 1.3, 0.4)),
+                              {1e-3 * wave(0.5, 0.9, 1.7), 1e-3 * wave(1.1, 0.3, 0.8), 1e-3 * wave(0.2, 1.9, 0.6)});
     }
-    std::printf("\n");
+  }
+  if (ranks) {  // the plan's populations per phase, every rank counting its own lists
+    const HaloPlan plan = solver->halo_plan(ranks->decomposition().owner, size, rank);
+    std::uint64_t per_phase[HaloPlan::phases] = {};
+    for (int phase = 0; phase < HaloPlan::phases; ++phase)
+      for (int to = 0; to < size; ++to) per_phase[phase] += plan.between(phase, rank, to).size();
+    MPI_Allreduce(MPI_IN_PLACE, per_phase, HaloPlan::phases, MPI_UINT64_T, MPI_SUM, MPI_COMM_WORLD);
+    if (rank == 0) {
+      std::printf("fluid-ranks-check: %d ranks, %zu fluid cells, imbalance %.4f, halo %zu populations per step;"
+                  " per phase:", size, solver->fluid_cells(), ranks->decomposition().imbalance(),
+                  ranks->halo_populations_per_step());
+      for (std::uint64_t n : per_phase) std::printf(" %llu", static_cast<unsigned long long>(n));
+      std::printf("\n");
+    }
   }
 
   // The capsule: points on a sphere of radius 3 around the box centre, off the lattice nodes.
@@ -165,7 +193,21 @@ int run(int argc, char** argv) {
     U.resize(X.size());
   }
   std::vector<double> record;
-  for (int s = 0; s < steps; ++s) {
+  while (solver->steps_done() < steps) {
+    if (solver->steps_done() == at && !checkpoint_dir.empty()) {
+      std::filesystem::create_directories(checkpoint_dir);
+      if (ranks) {
+        const FluidRanks::OwnedStates mine = ranks->owned_states();
+        write_rank_file(std::filesystem::path(checkpoint_dir) / rank_file(rank), mine.cells, mine.states, *solver, rank,
+                        size, at);
+      } else if (rank == 0) {
+        io::CheckpointWriter w(std::filesystem::path(checkpoint_dir) / "fluid.h5");
+        w.write("populations", solver->populations(), {solver->populations().size()});
+        w.set_attribute("steps_done", static_cast<std::int64_t>(solver->steps_done()));
+        w.commit();
+      }
+      MPI_Barrier(MPI_COMM_WORLD);
+    }
     if (capsule) {
       // A spring towards the ellipsoid stretched 1.5 times along x: the same on every rank.
       const double c[3] = {geo.nx / 2.0, geo.ny / 2.0, geo.nz / 2.0};
@@ -218,7 +260,7 @@ int run(int argc, char** argv) {
     for (double v : states) mass += v;
     std::printf("fluid-ranks-check: %zu values to %s, mass %.17g\n", record.size(), out_file.c_str(), mass);
   }
-  if (storage && ranks) return check_storage(*solver, whole_bytes, ranks->decomposition(), rank, size);
+  if (storage && ranks) return check_storage(*solver, ranks->decomposition(), rank, size);
   return 0;
 }
 

@@ -3,6 +3,7 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <span>
@@ -50,6 +51,10 @@ struct StorageReport {
   std::size_t outlet_cells = 0;
   std::size_t held_bricks = 0;       // bricks of populations this solver holds (all stored ones, or a rank's)
   std::size_t population_bytes = 0;  // the populations' array (populations().size() * 8)
+  std::size_t stored_populations = 0;  // the whole storage's populations (one process's populations().size())
+  // The largest array of populations this solver ever allocated: the whole storage's if it was
+  // built with Storage::whole, else its held bricks' (docs/fluid.md, "Start-up on several ranks").
+  std::size_t peak_population_bytes = 0;
 };
 
 // The worst fluid cell of check_stability(): the first non-finite one, else the largest Mach
@@ -149,17 +154,20 @@ class FluidSolver {
   // Several ranks (see HaloPlan; a solver that cannot be distributed throws plexus::Error from
   // each of these). The fluid bricks, in storage order, with their fluid cells.
   virtual std::vector<BrickWeight> fluid_bricks() const;
-  // The plan for `owner` (one rank per fluid brick, from decompose_bricks).
+  // The plan for `owner` (one rank per fluid brick, from decompose_bricks). It tracks the last
+  // writer of every stored population (4 bytes each); the second form only the lists from and to
+  // `rank` (the others empty, these the same), tracking the populations of its held bricks alone.
   virtual HaloPlan halo_plan(std::span<const int> owner, int ranks) const;
+  virtual HaloPlan halo_plan(std::span<const int> owner, int ranks, int rank) const;
   // The bricks (storage numbers, ascending) each rank holds once distributed: the 27 bricks
   // around each of its fluid bricks (the sweep loads whole bricks of the rows it streams with)
   // and the brick of every population it reads or writes in any phase (the far side of a
   // periodic link along the brick axis). The ones it does not own are its ghost layer.
   virtual std::vector<std::vector<std::uint32_t>> held_bricks(std::span<const int> owner, int ranks) const;
   // From now on the solver holds only the populations of held_bricks(owner)[rank] (populations()
-  // shrinks to them), step() sweeps only the bricks with owner == rank (and their links and
-  // outlet cells) and calls exchange->exchange() after each phase, with indices into the held
-  // populations (stored_index). The populations a rank does not own are stale outside the plan:
+  // shrinks to them; a solver built with Storage::deferred allocates them here, at rest), step()
+  // sweeps only the bricks with owner == rank (and their links and outlet cells) and calls
+  // exchange->exchange() after each phase, with indices into the held populations (stored_index). The populations a rank does not own are stale outside the plan:
   // the moments of a cell are right on its owner only, elsewhere only after hold_velocity().
   virtual void distribute(std::span<const int> owner, int rank, HaloExchange* exchange);
   // The fluid brick (index into fluid_bricks()) holding a fluid cell.
@@ -172,10 +180,21 @@ class FluidSolver {
   // A distributed solver's velocity() of a cell it does not own, as its owner computed it after
   // this step (FluidRanks::gather); forgotten at the next step.
   virtual void hold_velocity(std::int32_t cell, const std::array<double, 3>& u);
-  // The populations of the whole storage, as one process's fluid.h5 holds them, from the state of every
-  // fluid cell (L::q values each, in fluid_slots() order, as state_slots() lists them); the rest
-  // state in every other slot (no step reads those before writing them).
-  virtual std::vector<double> whole_populations(std::span<const double> states) const;
+  // A restart from cell states (FluidTeam::checkpoint's rank files), piece by piece: restore_rest()
+  // puts every held population at rest (rho0, u = 0) and sets the step count; restore_cells() then
+  // takes the states (L::q values each, as state_slots() lists them) of `cells` (indices into
+  // fluid_slots()) that this solver owns, skipping the others, and returns how many it took. The
+  // populations no state holds stay at rest: no step reads them before writing them, and those a
+  // rank holds for another rank's cells are read only after the plan sent them.
+  virtual void restore_rest(std::int64_t steps_done);
+  virtual std::size_t restore_cells(std::span<const std::int64_t> cells, std::span<const double> states);
+  // The whole storage's populations (a one-process file: spin_up.h5, fluid.h5) without holding them
+  // whole: read(first, out) fills `out` with the populations [first, first + out.size()) of the
+  // whole storage; the solver asks for pieces of at most `piece` values covering its held bricks
+  // and keeps theirs. With the step count, as restore().
+  using ReadPopulations = std::function<void(std::size_t first, std::span<double> out)>;
+  virtual void restore_pieces(std::int64_t steps_done, const ReadPopulations& read,
+                              std::size_t piece = std::size_t(1) << 20);
   virtual std::span<double> mutable_populations();
   // The fluid cells' slots in storage order (as fluid_index() holds them).
   virtual std::span<const std::int32_t> fluid_slots() const;
@@ -185,9 +204,16 @@ class FluidSolver {
 // plan moves fewer populations (ties: Curve::cells).
 Decomposition decompose(const FluidSolver& solver, int ranks);
 
+// Storage::whole: the populations of every stored brick, from construction (one process).
+// Storage::deferred: none until distribute() allocates the held bricks' (one of several ranks:
+// then no rank ever holds the whole lattice's populations); until then only the geometry, the
+// brick tables and the queries for several ranks (fluid_bricks, halo_plan, held_bricks) work.
+enum class Storage { whole, deferred };
+
 // Builds the solver for a geometry, refusing (plexus::Error, with the fix) tau <= 1/2,
 // wall or inlet velocities above the Mach limit and inconsistent boundaries.
 // Populations start at equilibrium with rho0 and u = 0.
-std::unique_ptr<FluidSolver> make_solver(const Geometry& geometry, const FluidParams& params);
+std::unique_ptr<FluidSolver> make_solver(const Geometry& geometry, const FluidParams& params,
+                                         Storage storage = Storage::whole);
 
 }  // namespace plexus::fluid

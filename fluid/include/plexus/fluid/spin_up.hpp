@@ -14,6 +14,7 @@
 #pragma once
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <string>
 #include <utility>
 
@@ -41,6 +42,8 @@ struct SpinUpResult {
 
 // The flux uniformity of the current field: max over planes x of |Q(x) / Q(0) - 1|, and its x.
 std::pair<double, int> flux_uniformity(const FluidSolver& fluid);
+// The same from the flow rates Q(x) of every plane (on several ranks, the sums of the ranks' own).
+std::pair<double, int> flux_uniformity(std::span<const double> rates);
 
 // The charging time T above, in steps at this tau, for the geometry's length L = nx and mean vessel
 // width w = 4 <d> (<d> the mean distance of the fluid cells to the nearest wall: w / 4 between plates).

@@ -1,9 +1,9 @@
 // The fluid solver on the ranks of an MPI communicator (docs/fluid.md, "Running the fluid on
-// several ranks"). Every rank builds the same solver from the same geometry; FluidRanks then
-// decomposes its fluid bricks by fluid cells (partition.hpp), computes the halo plan (solver.hpp)
-// and hands the solver this rank's share and an MPI halo exchange: the solver keeps only the
-// populations of its bricks and their ghost layer, and from then on step() on every rank, in
-// lockstep, is the single-process step, bit for bit. Constructing, gathering and reducing are
+// several ranks"). Every rank builds the same solver from the same geometry (Storage::deferred:
+// without populations); FluidRanks then decomposes its fluid bricks by fluid cells (partition.hpp),
+// computes this rank's lists of the halo plan (solver.hpp) and hands the solver this rank's share
+// and an MPI halo exchange: the solver holds only the populations of its bricks and their ghost
+// layer, and from then on step() on every rank, in lockstep, is the single-process step, bit for bit. Constructing, gathering and reducing are
 // collective: every rank calls them in the same order with the same arguments.
 #pragma once
 #include <mpi.h>
@@ -42,10 +42,6 @@ class MpiHaloExchange final : public HaloExchange {
   std::size_t bytes_per_cycle_ = 0;
   double seconds_ = 0;
 };
-
-// root's populations and step count to every rank, before FluidRanks distributes the solver
-// (a restored or spun-up start on root).
-void broadcast_populations(MPI_Comm comm, FluidSolver& solver, int root = 0);
 
 class FluidRanks {
  public:
