@@ -225,7 +225,7 @@ class LbmSolver final : public FluidSolver {
   // Who reads and writes which population in each phase, simulated over the two-step cycle twice:
   // a population `to` reads in phase q was last written (cyclically) by `from` in phase p; if
   // from != to, `from` sends it after p. Populations no phase writes hold the same value on every
-  // rank (the initial one, or what restore() and set_equilibrium() put there on all ranks).
+  // rank (the rest state, on every rank and in one process's files alike).
   HaloPlan halo_plan(std::span<const int> owner, int ranks) const override {
     check_owner(owner, ranks);
     return plan_of(owner, ranks, -1);
@@ -240,8 +240,8 @@ class LbmSolver final : public FluidSolver {
 
   // halo_plan() of every rank (only < 0), or the lists from and to `only`: a population only sends
   // was written by it, one it receives is read by it, so both lie in its held bricks, and the last
-  // writer needs tracking there alone (the accesses of every rank are still enumerated: time as
-  // for the whole plan, the table a rank's share plus its ghost layer).
+  // writer needs tracking there alone: the table is a rank's share plus its ghost layer, and of the
+  // sweeps only those of the bricks next to a held one are enumerated (a sweep touches its 27).
   HaloPlan plan_of(std::span<const int> owner, int ranks, int only) const {
     HaloPlan plan;
     plan.ranks = ranks;

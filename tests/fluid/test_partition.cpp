@@ -142,9 +142,9 @@ TEST(HaloPlan, DecomposeTakesTheCurveWithTheSmallerHalo) {
 
 // A rank's own plan (tracking only the populations of its held bricks) has the whole plan's lists
 // from and to that rank, and no others: the pillar channel with periodic ends on 3 ranks and the
-// bricks dealt out round robin (every kind of link crosses ranks), both brick axes. Mutation
-// run: skipping the reads of other ranks (only `rank`'s accesses recorded) -> the lists from the
-// rank differ and this fails.
+// bricks dealt out round robin (every kind of link crosses ranks), both brick axes. Mutations
+// run: only `rank`'s own accesses recorded, and the sweeps visited only for the rank's own bricks
+// (not every brick next to a held one) -> the lists differ and this fails (and fluid_ranks_*).
 TEST(HaloPlan, ARanksOwnPlanHasTheWholePlansListsOfThatRank) {
   const std::vector<Pillar> pillars{{20, 12, 5}};
   Geometry geo = pillar_channel({48, 24, 6}, pillars, true, periodic_ends());
