@@ -100,7 +100,15 @@ if(PLEXUS_MPI AND "coupler" IN_LIST PLEXUS_COMPONENTS AND "membrane" IN_LIST PLE
                    "-DREPLACE=duration = \"2 ms\"=>duration = \"0.2 ms\",interval = \"0.5 ms\"=>interval = \"0.1 ms\""
                    -DRANKS=2\;3 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/fluid_ranks_plexus_run_channel
                    -P ${CMAKE_CURRENT_LIST_DIR}/ranks/plexus_run.cmake)
-  set_tests_properties(fluid_ranks_plexus_run_capsule fluid_ranks_plexus_run_channel PROPERTIES
+  # The same from a developed flow (plexus spin-up): every fluid rank reads its bricks of spin_up.h5.
+  # Mutation run: the ranks of several not loading spin_up.h5 (load_start) -> the fields differ.
+  add_test(NAME fluid_ranks_plexus_run_spin_up
+           COMMAND ${CMAKE_COMMAND} -DPLEXUS=$<TARGET_FILE:plexus> -DPYTHON=/usr/bin/python3
+                   -DSCENE=${PROJECT_SOURCE_DIR}/configs/channel_poiseuille.toml
+                   "-DREPLACE=duration = \"2 ms\"=>duration = \"0.2 ms\",interval = \"0.5 ms\"=>interval = \"0.1 ms\""
+                   -DRANKS=2\;3 -DSPIN_UP=ON -DWORK=${CMAKE_CURRENT_BINARY_DIR}/fluid_ranks_plexus_run_spin_up
+                   -P ${CMAKE_CURRENT_LIST_DIR}/ranks/plexus_run.cmake)
+  set_tests_properties(fluid_ranks_plexus_run_capsule fluid_ranks_plexus_run_channel fluid_ranks_plexus_run_spin_up PROPERTIES
                        LABELS integration TIMEOUT 300 ENVIRONMENT "${PLEXUS_RANKS_ENV}")
 endif()
 

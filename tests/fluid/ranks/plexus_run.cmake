@@ -2,7 +2,9 @@
 # SCENE rewritten to a short run (REPLACE: pairs "from=>to", comma separated), run once with one
 # fluid rank, then with --fluid-ranks n for each n of RANKS; every field file and CSV must be
 # equal. RESTART_RANKS: also resume the last multi-rank run from its first checkpoint on each of
-# these rank counts (the last outputs removed first) and compare again.
+# these rank counts (the last outputs removed first) and compare again. SPIN_UP: every run starts
+# from one developed flow (plexus spin-up first, then --spin-up: each fluid rank reads its own
+# bricks of spin_up.h5).
 # Mutation that makes it fail (tried): rank 0 skips the gather of the stencil cells after a step
 # (FluidTeam::step_here) -> the capsule's velocities, so cell_0.csv and the cell files, differ.
 file(MAKE_DIRECTORY ${WORK})
@@ -16,11 +18,26 @@ foreach(pair IN LISTS REPLACE)
 endforeach()
 get_filename_component(scene_dir ${SCENE} DIRECTORY)
 file(WRITE ${WORK}/scene.toml "${text}")
+set(spin_up_args "")
+if(SPIN_UP)
+  execute_process(COMMAND ${PLEXUS} spin-up ${WORK}/scene.toml --out ${WORK}/spun RESULT_VARIABLE rc
+                  OUTPUT_VARIABLE log ERROR_VARIABLE log)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "plexus spin-up failed (${rc}):\n${log}")
+  endif()
+  set(spin_up_args --spin-up ${WORK}/spun/spin_up.h5)
+endif()
 function(plexus_run out)
-  execute_process(COMMAND ${PLEXUS} run ${ARGN} --out ${WORK}/${out} --overwrite RESULT_VARIABLE rc
+  execute_process(COMMAND ${PLEXUS} run ${ARGN} ${spin_up_args} --out ${WORK}/${out} --overwrite RESULT_VARIABLE rc
                   OUTPUT_VARIABLE log ERROR_VARIABLE log)
   if(NOT rc EQUAL 0)
     message(FATAL_ERROR "plexus run ${ARGN} failed (${rc}):\n${log}")
+  endif()
+  if(SPIN_UP)
+    file(READ ${WORK}/${out}/fluid.log fluid_log)
+    if(NOT fluid_log MATCHES "developed flow from spin_up.h5")
+      message(FATAL_ERROR "plexus run ${ARGN} did not start from spin_up.h5:\n${fluid_log}")
+    endif()
   endif()
 endfunction()
 function(same reference other)
