@@ -25,10 +25,34 @@ find_package(CLI11 REQUIRED)
 find_package(cppzmq REQUIRED)
 # The fluid on several ranks (docs/fluid.md): OpenMPI from Debian (openmpi-bin, libopenmpi-dev).
 find_package(MPI COMPONENTS CXX QUIET)
-option(PLEXUS_MPI "Build plexus-fluid as an MPI program (needs MPI)" ${MPI_CXX_FOUND})
+# Its output (docs/fluid.md, "Output on several ranks"): parallel HDF5 over MPI-IO, Debian's
+# libhdf5-openmpi-dev. Found here by its own paths, never through FindHDF5 or pkg-config: those
+# keep giving the serial libhdf5-dev that every other target links (Debian's hdf5.pc alternative
+# switches to the MPI one when the package is installed; h5cc stays the serial wrapper).
+find_path(PLEXUS_HDF5_MPI_INCLUDE_DIR H5FDmpio.h PATHS /usr/include/hdf5/openmpi NO_DEFAULT_PATH
+          DOC "Headers of the parallel (OpenMPI) HDF5")
+find_library(PLEXUS_HDF5_MPI_LIBRARY hdf5 PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/hdf5/openmpi NO_DEFAULT_PATH
+             DOC "The parallel (OpenMPI) HDF5 library")
+set(plexus_mpi_default OFF)
+if(MPI_CXX_FOUND AND PLEXUS_HDF5_MPI_INCLUDE_DIR AND PLEXUS_HDF5_MPI_LIBRARY)
+  set(plexus_mpi_default ON)
+elseif(MPI_CXX_FOUND)
+  message(STATUS "MPI found but no parallel HDF5 (libhdf5-openmpi-dev): plexus-fluid runs on one rank only")
+endif()
+option(PLEXUS_MPI "Build plexus-fluid as an MPI program (needs MPI and parallel HDF5)" ${plexus_mpi_default})
 if(PLEXUS_MPI AND NOT MPI_CXX_FOUND)
   message(FATAL_ERROR "PLEXUS_MPI is ON but no MPI was found: install openmpi-bin and libopenmpi-dev, "
                       "or configure with -DPLEXUS_MPI=OFF")
+endif()
+if(PLEXUS_MPI AND NOT (PLEXUS_HDF5_MPI_INCLUDE_DIR AND PLEXUS_HDF5_MPI_LIBRARY))
+  message(FATAL_ERROR "PLEXUS_MPI is ON but no parallel HDF5 was found: install libhdf5-openmpi-dev (or set "
+                      "PLEXUS_HDF5_MPI_INCLUDE_DIR and PLEXUS_HDF5_MPI_LIBRARY), or configure with -DPLEXUS_MPI=OFF")
+endif()
+if(PLEXUS_MPI)
+  add_library(plexus_hdf5_mpi INTERFACE)
+  target_include_directories(plexus_hdf5_mpi SYSTEM INTERFACE ${PLEXUS_HDF5_MPI_INCLUDE_DIR})
+  target_link_libraries(plexus_hdf5_mpi INTERFACE ${PLEXUS_HDF5_MPI_LIBRARY} MPI::MPI_CXX)
+  add_library(plexus::hdf5_mpi ALIAS plexus_hdf5_mpi)
 endif()
 if(PLEXUS_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -16,7 +16,11 @@ JOBS=${PLEXUS_JOBS:-$(nproc)}
 
 packages=(build-essential cmake pkg-config libeigen3-dev libzmq3-dev cppzmq-dev libsodium-dev libhdf5-dev
           libgtest-dev libgmock-dev libtomlplusplus-dev libcli11-dev libpng-dev
-          python3 python3-zmq python3-numpy python3-h5py python3-matplotlib iproute2 openmpi-bin libopenmpi-dev)
+          python3 python3-zmq python3-numpy python3-h5py python3-matplotlib iproute2 openmpi-bin libopenmpi-dev
+          libhdf5-openmpi-dev)
+# libhdf5-openmpi-dev: the fluid's output on several ranks (docs/fluid.md). It points Debian's hdf5.pc
+# alternative at the MPI build; CMake does not read it (FindHDF5 asks the serial h5cc, the fluid's
+# parallel HDF5 is found by its own paths), and -DPLEXUS_MPI=OFF builds use neither MPI nor it.
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -34,7 +34,6 @@ using protocol::MessageType;
 
 namespace {
 
-constexpr double cs2 = 1.0 / 3.0;
 constexpr int stability_interval = 50;  // steps between two stability checks
 // walls.csv: distances to the nearest wall are exact up to this many cells; farther ones read
 // as at least this (the field is clamped there; docs/output.md).
@@ -96,6 +95,7 @@ class FluidParticipant {
         case MessageType::output: output(msg); break;
         case MessageType::checkpoint: checkpoint(msg); break;
         case MessageType::bye:
+          std::cout << team_.output_summary();
           team_.finish();
           report_nodes_in_solid();
           link_.finish();
@@ -253,8 +253,8 @@ class FluidParticipant {
       // Checked before the velocities go out, so that a blow-up stops the step it happened in.
       if (solver_->steps_done() % stability_interval == 0)
         if (auto bad = team_.check_stability(*solver_)) {
-          write_fields(series(fs::path(link_.run_directory()) / "instability", false),
-                       msg.header.step + 1, msg.header.time + msg.header.dt);
+          write_fields(fs::path(link_.run_directory()) / "instability", false, msg.header.step + 1,
+                       msg.header.time + msg.header.dt);
           fail(bad->message(), bad->fix);
         }
       if (j == 0) {
@@ -307,32 +307,37 @@ class FluidParticipant {
     return writers_.emplace(dir.string(), io::FluidSeriesWriter(dir, grid())).first->second;
   }
 
-  std::vector<std::string> write_fields(io::FluidSeriesWriter& writer, std::uint64_t step, double time) {
-    std::vector<io::NodeField> fields;
+  // The fields the scene asks for into dir's series (resumable: the run's own, continued after a
+  // restart). On several ranks each rank writes its band of planes (FluidTeam::write_fields).
+  std::vector<std::string> write_fields(const fs::path& dir, bool resumable, std::uint64_t step, double time) {
     const auto want = [&](const char* f) { return std::find(fields_.begin(), fields_.end(), f) != fields_.end(); };
-    fluid::FluidTeam::Fields moments;
-    if (want("velocity") || want("pressure")) moments = team_.fields(*solver_, want("velocity"), want("pressure"));
-    std::vector<double>& velocity = moments.velocity;
-    std::vector<double>& pressure = moments.density;
-    if (want("velocity")) {
-      const double s = scene_.units.dx() / scene_.units.dt();
-      for (double& u : velocity) u *= s;
+    fluid::FluidTeam::FieldOutput what{want("velocity"), want("pressure"), want("solid"),
+                                       scene_.units.dx() / scene_.units.dt(), scene_.units.scale(dim::pressure),
+                                       scene_.params.rho0};
+    if (team_.several())
+      return {team_.write_fields(dir.string(), resumable ? restart_step_ : std::nullopt,
+                                 static_cast<std::int64_t>(step), time, what)};
+    io::FluidSeriesWriter& writer = series(dir, resumable);
+    std::vector<io::NodeField> fields;
+    std::vector<double> velocity, pressure;
+    if (what.velocity) {
+      velocity = solver_->velocity_field();
+      for (double& u : velocity) u *= what.velocity_scale;
       fields.push_back({"velocity", "m/s", 3, std::span<const double>(velocity)});
     }
-    if (want("pressure")) {
-      // p - p0 = c_s^2 (rho - rho0) (seed eq. 7), relative to the reference pressure.
-      const double s = scene_.units.scale(dim::pressure);
+    if (what.pressure) {
+      pressure = solver_->density_field();
       for (std::size_t i = 0; i < pressure.size(); ++i)
-        pressure[i] = geometry_.solid[i] ? 0.0 : cs2 * (pressure[i] - scene_.params.rho0) * s;
+        pressure[i] = fluid::output_pressure(geometry_.solid[i], pressure[i], what.rho0, what.pressure_scale);
       fields.push_back({"pressure", "Pa", 1, std::span<const double>(pressure)});
     }
-    if (want("solid")) fields.push_back({"solid", "1", 1, std::span<const std::uint8_t>(geometry_.solid)});
+    if (what.solid) fields.push_back({"solid", "1", 1, std::span<const std::uint8_t>(geometry_.solid)});
     return {writer.write(static_cast<std::int64_t>(step), time, fields).string()};
   }
 
   void output(const protocol::Message& msg) {
     const fs::path dir = protocol::read_directory(msg);
-    auto files = write_fields(series(dir, true), msg.header.step, msg.header.time);
+    auto files = write_fields(dir, true, msg.header.step, msg.header.time);
     // walls.csv needs X_n. After a step the fluid holds X_{n-1} and u(X_{n-1}), and X_n =
     // X_{n-1} + u dt (the membrane's update, docs/protocol.md 4.2); before the first step of a
     // run (t = 0, or a restart) it holds no nodes yet: the row waits for the first spread, X_n.

@@ -13,14 +13,13 @@
 
 namespace plexus::fluid {
 
-namespace {
-FluidTeam::Fields one_rank_fields(const FluidSolver& solver, bool velocity, bool density) {
-  FluidTeam::Fields f;
-  if (velocity) f.velocity = solver.velocity_field();
-  if (density) f.density = solver.density_field();
-  return f;
-}
-}  // namespace
+struct FluidTeam::FieldOrder {
+  std::string dir;
+  std::optional<std::int64_t> restart_step;
+  std::int64_t step = 0;
+  double time = 0;
+  FieldOutput what;
+};
 
 #ifdef PLEXUS_HAVE_MPI
 namespace {
@@ -123,7 +122,12 @@ void FluidTeam::follow() {
         step_here(solver, check_interval_);
         solver.force_field().clear();  // rank 0 clears after its interpolation
         break;
-      case op_fields: ranks_->gather_fields(); break;
+      case op_write_fields: {
+        FieldOrder order;
+        broadcast_order(order, comm_);
+        write_fields_here(order);
+        break;
+      }
       case op_checkpoint: {
         std::vector<char> dir;
         std::int64_t step = 0;
@@ -169,11 +173,78 @@ std::optional<Instability> FluidTeam::check_stability(const FluidSolver& solver)
   return solver.instability(worst_);
 }
 
-FluidTeam::Fields FluidTeam::fields(const FluidSolver& solver, bool velocity, bool density) {
-  if (!several()) return one_rank_fields(solver, velocity, density);
-  command(op_fields);
-  FluidRanks::Fields f = ranks_->gather_fields();
-  return {std::move(f.velocity), std::move(f.density)};
+void FluidTeam::broadcast_order(FieldOrder& order, MPI_Comm comm) {
+  std::vector<char> dir(order.dir.begin(), order.dir.end());
+  broadcast_vector(dir, comm);
+  order.dir.assign(dir.begin(), dir.end());
+  struct {
+    std::int64_t restart_step, resumes, step;
+    double time;
+    FieldOutput what;
+  } plain{order.restart_step.value_or(0), order.restart_step.has_value(), order.step, order.time, order.what};
+  broadcast_value(plain, comm);
+  order.restart_step.reset();
+  if (plain.resumes) order.restart_step = plain.restart_step;
+  order.step = plain.step;
+  order.time = plain.time;
+  order.what = plain.what;
+}
+
+std::string FluidTeam::write_fields(const std::string& dir, std::optional<std::int64_t> restart_step, std::int64_t step,
+                                    double time, const FieldOutput& what) {
+  FieldOrder order{dir, restart_step, step, time, what};
+  command(op_write_fields);
+  broadcast_order(order, comm_);
+  return write_fields_here(order);
+}
+
+std::string FluidTeam::write_fields_here(const FieldOrder& order) {
+  const FluidSolver& solver = ranks_->solver();
+  const Geometry& g = solver.geometry();
+  const io::UniformGrid grid{{std::size_t(g.nx), std::size_t(g.ny), std::size_t(g.nz)}, g.dx, g.origin};
+  auto& writer = writers_.try_emplace(order.dir, comm_, order.dir, grid, io::Precision::float64, order.restart_step)
+                     .first->second;
+  const FieldOutput& what = order.what;
+  FluidRanks::Band band;
+  band.planes = ranks_->band_planes(rank_);
+  if (what.velocity || what.pressure) band = ranks_->field_band();
+  const std::size_t plane = std::size_t(g.nx) * std::size_t(g.ny), first = band.planes[0] * plane,
+                    cells = (band.planes[1] - band.planes[0]) * plane;
+  std::vector<io::NodeField> fields;
+  if (what.velocity) {
+    for (double& u : band.velocity) u *= what.velocity_scale;
+    fields.push_back({"velocity", "m/s", 3, std::span<const double>(band.velocity)});
+  }
+  if (what.pressure) {
+    for (std::size_t i = 0; i < cells; ++i)
+      band.density[i] = output_pressure(g.solid[first + i], band.density[i], what.rho0, what.pressure_scale);
+    fields.push_back({"pressure", "Pa", 1, std::span<const double>(band.density)});
+  }
+  if (what.solid) fields.push_back({"solid", "1", 1, std::span<const std::uint8_t>(g.solid).subspan(first, cells)});
+  const std::string path = writer.write(order.step, order.time, fields, band.planes).string();
+  const std::uint64_t peak = ranks_->output_bytes_peak();
+  output_peaks_.resize(rank_ == 0 ? static_cast<std::size_t>(size_) : 0);
+  MPI_Gather(&peak, 1, MPI_UINT64_T, output_peaks_.data(), 1, MPI_UINT64_T, 0, comm_);
+  return path;
+}
+
+std::string FluidTeam::output_summary() {
+  if (output_peaks_.empty()) return "";
+  const Geometry& g = ranks_->solver().geometry();
+  const std::uint64_t plane = std::uint64_t(g.nx) * std::uint64_t(g.ny), whole = 4 * sizeof(double) * g.cell_count();
+  std::string text;
+  for (int r = 0; r < size_; ++r) {
+    const auto planes = ranks_->band_planes(r);
+    char line[320];
+    std::snprintf(line, sizeof line,
+                  "fluid: output on rank %d of %d: at most %llu bytes of field buffers; its band planes %zu-%zu of %d "
+                  "(%llu bytes a plane), the whole fields %llu bytes (4 doubles a cell)\n",
+                  r, size_, static_cast<unsigned long long>(output_peaks_[static_cast<std::size_t>(r)]), planes[0],
+                  planes[1], g.nz, static_cast<unsigned long long>(4 * sizeof(double) * plane),
+                  static_cast<unsigned long long>(whole));
+    text += line;
+  }
+  return text;
 }
 
 std::vector<std::string> FluidTeam::checkpoint(const std::string& dir, std::int64_t step) {
@@ -266,9 +337,12 @@ std::size_t FluidTeam::spread(DeltaKernel kernel, std::span<const double> positi
 void FluidTeam::step(FluidSolver& solver) { solver.step(); }
 void FluidTeam::step_here(FluidSolver& solver, int) { solver.step(); }
 std::optional<Instability> FluidTeam::check_stability(const FluidSolver& solver) const { return solver.check_stability(); }
-FluidTeam::Fields FluidTeam::fields(const FluidSolver& solver, bool velocity, bool density) {
-  return one_rank_fields(solver, velocity, density);
+std::string FluidTeam::write_fields(const std::string&, std::optional<std::int64_t>, std::int64_t, double,
+                                    const FieldOutput&) {
+  throw Error("plexus-fluid: write_fields() of several ranks without MPI", "write with io::FluidSeriesWriter");
 }
+std::string FluidTeam::write_fields_here(const FieldOrder&) { return {}; }
+std::string FluidTeam::output_summary() { return ""; }
 std::vector<std::string> FluidTeam::checkpoint(const std::string&, std::int64_t) { return {}; }
 void FluidTeam::write_checkpoint(const std::string&, std::int64_t) {}
 void FluidTeam::finish() {}

@@ -24,7 +24,10 @@
 #ifdef PLEXUS_HAVE_MPI
 #include <mpi.h>
 
+#include <map>
+
 #include "plexus/fluid/ranks.hpp"
+#include "plexus/io/fluid_output_mpi.hpp"
 #endif
 
 namespace plexus::fluid {
@@ -85,12 +88,21 @@ class FluidTeam {
   // Rank 0, after a step that ended on a multiple of check_interval: what check_stability()
   // finds on the whole lattice.
   std::optional<Instability> check_stability(const FluidSolver& solver) const;
-  // Rank 0: the dense velocity and density fields of the whole box (output; on one rank only
-  // those asked for, on several both).
-  struct Fields {
-    std::vector<double> velocity, density;
+  // What an output writes (docs/output.md) and the lattice-to-SI scales of its moments.
+  struct FieldOutput {
+    bool velocity = false, pressure = false, solid = false;
+    double velocity_scale = 1, pressure_scale = 1;  // m/s and Pa per lattice unit
+    double rho0 = 1;                                 // the reference density (lattice units)
   };
-  Fields fields(const FluidSolver& solver, bool velocity, bool density);
+  // Rank 0 of several: every rank writes its band of z-planes of the fields into
+  // dir/fluid_<step>.h5 (FluidRanks::field_band, io::FluidSeriesWriterMpi: parallel HDF5), so no
+  // rank holds a whole field; rank 0 indexes it in dir/fluid.xdmf, continuing the series of a
+  // run restarted at restart_step. The same files as one process's. Returns the snapshot's path.
+  std::string write_fields(const std::string& dir, std::optional<std::int64_t> restart_step, std::int64_t step,
+                           double time, const FieldOutput& what);
+  // Rank 0 of several: each rank's output_bytes_peak() (FluidRanks) against its band and the
+  // whole fields, one line a rank, for the log.
+  std::string output_summary();
   // Rank 0 of several: every rank writes the states of its cells to dir/checkpoint_file(rank)
   // (datasets `cells`, indices into fluid_slots(), and `states`; attributes steps_done, step,
   // rank, ranks, fluid_cells); returns the files' names once all are written.
@@ -103,13 +115,18 @@ class FluidTeam {
   std::string summary() const;
 
  private:
-  enum Op : int { op_spread = 1, op_step, op_fields, op_checkpoint, op_finish };
+  enum Op : int { op_spread = 1, op_step, op_write_fields, op_checkpoint, op_finish };
   void command(Op op);
   int next_command();
   void step_here(FluidSolver& solver, int check_interval);
   void write_checkpoint(const std::string& dir, std::int64_t step);
+  struct FieldOrder;
+  std::string write_fields_here(const FieldOrder& order);
   int rank_ = 0, size_ = 1;
 #ifdef PLEXUS_HAVE_MPI
+  static void broadcast_order(FieldOrder& order, MPI_Comm comm);
+  std::map<std::string, io::FluidSeriesWriterMpi> writers_;  // by directory, on every rank
+  std::vector<std::uint64_t> output_peaks_;                  // rank 0: each rank's output_bytes_peak()
   MPI_Comm comm_ = MPI_COMM_NULL;
   std::unique_ptr<FluidRanks> ranks_;
   std::unique_ptr<FluidSolver> own_solver_;  // the followers'
@@ -119,6 +136,12 @@ class FluidTeam {
   WorstCell worst_;  // of the last stability check
   bool finished_ = false;
 };
+
+// p - p0 = c_s^2 (rho - rho0) (seed eq. 7), relative to the reference pressure, [Pa] with
+// `scale`; 0 in solid cells. The output's pressure on one rank and on several.
+inline double output_pressure(bool solid, double rho, double rho0, double scale) {
+  return solid ? 0.0 : (1.0 / 3.0) * (rho - rho0) * scale;
+}
 
 // main() of an MPI job: initialises MPI; rank 0 runs `participant` (its exit code), the others
 // follow(). A rank that fails aborts the whole job (MPI_Abort), naming itself, so that no rank

@@ -12,12 +12,10 @@ namespace plexus::io {
 
 namespace fs = std::filesystem;
 
-namespace {
+namespace detail {
 
-// The index entry of one snapshot. XDMF lists the slowest index first: dimensions, origin and
-// spacing all in z y x order.
-std::string grid_xml(const std::string& file, double time, const UniformGrid& g,
-                     const std::vector<xdmf::NodeAttribute>& fields) {
+std::string fluid_grid_xml(const std::string& file, double time, const UniformGrid& g,
+                           const std::vector<xdmf::NodeAttribute>& fields) {
   const auto [nx, ny, nz] = g.nodes;
   const std::string d = xdmf::number(g.dx);
   return "      <Grid Name=\"" + file.substr(0, file.size() - 3) + "\" GridType=\"Uniform\">\n"
@@ -34,7 +32,7 @@ std::string grid_xml(const std::string& file, double time, const UniformGrid& g,
          "      </Grid>\n";
 }
 
-}  // namespace
+}  // namespace detail
 
 FluidSeriesWriter::FluidSeriesWriter(fs::path run_dir, UniformGrid grid, Precision precision)
     : FluidSeriesWriter(NoIndexYet{}, std::move(run_dir), grid, precision) {
@@ -80,10 +78,15 @@ fs::path FluidSeriesWriter::write(std::int64_t step, double time, std::span<cons
     }
   });
 
-  snapshots_.push_back({time, grid_xml(name, time, grid_, stored)});
+  add_to_index(step, time, name, stored);
+  return path;
+}
+
+void FluidSeriesWriter::add_to_index(std::int64_t step, double time, const std::string& file,
+                                     const std::vector<xdmf::NodeAttribute>& stored) {
+  snapshots_.push_back({time, detail::fluid_grid_xml(file, time, grid_, stored)});
   last_step_ = step;
   write_index();
-  return path;
 }
 
 FluidSeriesWriter FluidSeriesWriter::resume(fs::path run_dir, UniformGrid grid, Precision precision,
@@ -101,7 +104,7 @@ FluidSeriesWriter FluidSeriesWriter::resume(fs::path run_dir, UniformGrid grid, 
     std::vector<xdmf::NodeAttribute> stored;
     for (const std::string& name : h5::link_names(file)) stored.push_back(detail::stored_node_field(file, name, 3, s.file));
     const double time = h5::read_double_attribute(file, "time");
-    return {time, grid_xml(s.file, time, grid, stored)};
+    return {time, detail::fluid_grid_xml(s.file, time, grid, stored)};
   };
   writer.last_step_ = detail::read_stored_series(writer.run_dir_, "fluid", restart_step, writer.snapshots_, read);
   writer.write_index();

@@ -74,8 +74,10 @@ Handle creation_ordered(hid_t cls) {
 
 }  // namespace
 
-Handle create_file(const std::string& path) {
-  return check(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, creation_ordered(H5P_FILE_CREATE), H5P_DEFAULT), H5Fclose,
+Handle create_file(const std::string& path) { return create_file(path, H5P_DEFAULT); }
+
+Handle create_file(const std::string& path, hid_t access) {
+  return check(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, creation_ordered(H5P_FILE_CREATE), access), H5Fclose,
                "cannot create HDF5 file " + path, "check that the directory exists and is writable");
 }
 

@@ -52,6 +52,7 @@ Handle check(hid_t id, Handle::Closer close, const std::string& what, const std:
 void check(herr_t status, const std::string& what, const std::string& fix);
 
 Handle create_file(const std::string& path);
+Handle create_file(const std::string& path, hid_t access);  // with a file access property list
 Handle open_file_read_only(const std::string& path);
 Handle create_group(hid_t loc, const std::string& name);
 

@@ -5,6 +5,7 @@
 
 #include <plexus/common/error.hpp>
 #include <plexus/io/field.hpp>
+#include <plexus/io/fluid_output.hpp>
 #include <plexus/io/files.hpp>
 
 #include <cstdint>
@@ -14,6 +15,11 @@
 #include <vector>
 
 namespace plexus::io::detail {
+
+// The index entry (<Grid>) of one fluid snapshot. XDMF lists the slowest index first:
+// dimensions, origin and spacing all in z y x order.
+std::string fluid_grid_xml(const std::string& file, double time, const UniformGrid& grid,
+                           const std::vector<xdmf::NodeAttribute>& fields);
 
 // "<prefix>_<step zero-padded to 8 digits>.h5"
 std::string snapshot_name(const std::string& prefix, std::int64_t step);

@@ -69,8 +69,31 @@ if(PLEXUS_MPI AND "coupler" IN_LIST PLEXUS_COMPONENTS AND "membrane" IN_LIST PLE
                    "-DREPLACE=duration = \"2 ms\"=>duration = \"0.2 ms\",interval = \"0.5 ms\"=>interval = \"0.1 ms\""
                    -DRANKS=2\;3 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/fluid_ranks_plexus_run_channel
                    -P ${CMAKE_CURRENT_LIST_DIR}/ranks/plexus_run.cmake)
-  set_tests_properties(fluid_ranks_plexus_run_capsule fluid_ranks_plexus_run_channel PROPERTIES
+  # Solid cells (the pillars) in the bands of the output, and the solid field written by bands.
+  add_test(NAME fluid_ranks_plexus_run_pillars
+           COMMAND ${CMAKE_COMMAND} -DPLEXUS=$<TARGET_FILE:plexus> -DPYTHON=/usr/bin/python3
+                   -DSCENE=${PROJECT_SOURCE_DIR}/configs/pillars_channel.toml
+                   "-DREPLACE=duration = \"10 ms\"=>duration = \"0.1 ms\",interval = \"2 ms\"=>interval = \"0.05 ms\""
+                   -DRANKS=2\;3 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/fluid_ranks_plexus_run_pillars
+                   -P ${CMAKE_CURRENT_LIST_DIR}/ranks/plexus_run.cmake)
+  set_tests_properties(fluid_ranks_plexus_run_capsule fluid_ranks_plexus_run_channel fluid_ranks_plexus_run_pillars PROPERTIES
                        LABELS integration TIMEOUT 300 ENVIRONMENT "${PLEXUS_RANKS_ENV}")
+endif()
+
+# The output on several ranks holds no whole field on any rank (docs/fluid.md, "Output on several
+# ranks"): each rank's largest output buffers at most 1.5 times its share plus two planes.
+# Mutation run: FluidRanks::band_planes() giving rank 0 every plane (the whole fields brought to
+# rank 0 and written from there, as when they were gathered) fails it (rank 0 of 2: 512000 bytes
+# against a bound of 327680), while fluid_ranks_channel and fluid_ranks_plexus_run_channel pass.
+if(PLEXUS_MPI AND "coupler" IN_LIST PLEXUS_COMPONENTS)
+  add_test(NAME fluid_ranks_output_memory
+           COMMAND ${CMAKE_COMMAND} -DPLEXUS=$<TARGET_FILE:plexus>
+                   -DSCENE=${PROJECT_SOURCE_DIR}/configs/channel_poiseuille.toml
+                   "-DREPLACE=duration = \"2 ms\"=>duration = \"0.2 ms\",interval = \"0.5 ms\"=>interval = \"0.1 ms\",\"20 um\"=>\"40 um\""
+                   -DRANKS=2\;3 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/fluid_ranks_output_memory
+                   -P ${CMAKE_CURRENT_LIST_DIR}/ranks/output_memory.cmake)
+  set_tests_properties(fluid_ranks_output_memory PROPERTIES LABELS integration TIMEOUT 300
+                       ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1;OMP_WAIT_POLICY=PASSIVE")
 endif()
 
 # A fluid rank killed mid-run: every process gone within 10 s, naming the rank and the step.

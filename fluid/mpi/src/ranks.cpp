@@ -2,6 +2,7 @@
 #include "plexus/fluid/ranks.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <string>
 
 #include "plexus/common/error.hpp"
@@ -152,23 +153,92 @@ void FluidRanks::gather(std::span<const std::int32_t> cells, int root) {
     if (owner_of(cells[k]) != root) solver_.hold_velocity(cells[k], {u[3 * k], u[3 * k + 1], u[3 * k + 2]});
 }
 
-FluidRanks::Fields FluidRanks::gather_fields(int root) {
-  const std::span<const std::int32_t> cells = solver_.fluid_slots();
-  const std::vector<double> moments = gather_values(cells, 4, root, [&](std::int32_t c, double* out) {
-    const std::array<double, 3> v = solver_.velocity(c);
-    std::copy(v.begin(), v.end(), out);
-    out[3] = solver_.density(c);
-  });
-  if (rank_ != root) return {};
+std::array<std::size_t, 2> FluidRanks::band_planes(int rank) const {
+  const std::size_t nz = static_cast<std::size_t>(solver_.geometry().nz), n = static_cast<std::size_t>(size_);
+  const std::size_t r = static_cast<std::size_t>(rank), each = nz / n, more = nz % n;
+  const std::size_t begin = r * each + std::min(r, more);
+  return {begin, begin + each + (r < more ? 1 : 0)};
+}
+
+// Each rank sends the moments of its own cells to the ranks whose bands hold them and fills its
+// band from what it receives, in box order per sender. In rounds, each of at most an eighth of
+// every band's planes, so that the exchange's buffers are about an eighth of a band (a rank's
+// cells compact, as decompose() makes them, or spread evenly, as dealt round robin): a rank holds
+// its band and a fraction of it, never a whole field.
+FluidRanks::Band FluidRanks::field_band() {
+  constexpr std::size_t per_cell = 4;  // ux, uy, uz, rho
+  constexpr std::size_t rounds_per_band = 8;
   const Geometry& g = solver_.geometry();
-  Fields f{std::vector<double>(3 * g.cell_count(), 0.0), std::vector<double>(g.cell_count(), 0.0)};
-  for (std::size_t k = 0; k < cells.size(); ++k) {
-    const std::array<int, 3> p = solver_.coordinates(cells[k]);
-    const std::size_t at = g.index(p[0], p[1], p[2]);
-    std::copy_n(&moments[4 * k], 3, &f.velocity[3 * at]);
-    f.density[at] = moments[4 * k + 3];
+  const std::size_t plane = static_cast<std::size_t>(g.nx) * static_cast<std::size_t>(g.ny);
+  const std::int32_t* fluid = solver_.fluid_index();
+  const std::size_t n = static_cast<std::size_t>(size_);
+  std::size_t most = 0;
+  for (int r = 0; r < size_; ++r) most = std::max(most, band_planes(r)[1] - band_planes(r)[0]);
+  const std::size_t planes_a_round = std::max<std::size_t>(1, (most + rounds_per_band - 1) / rounds_per_band);
+  const std::size_t rounds = (most + planes_a_round - 1) / planes_a_round;
+  const auto count = [](std::size_t values) {
+    if (values > static_cast<std::size_t>(std::numeric_limits<int>::max()))
+      throw Error("fluid MPI: a round of the output's exchange holds more than 2^31 values",
+                  "run on more ranks (the output's bands are whole z-planes)");
+    return static_cast<int>(values);
+  };
+  Band band;
+  band.planes = band_planes(rank_);
+  const std::size_t first = band.planes[0] * plane;
+  band.velocity.assign(3 * (band.planes[1] - band.planes[0]) * plane, 0.0);
+  band.density.assign((band.planes[1] - band.planes[0]) * plane, 0.0);
+  std::vector<double> sent, received;
+  std::vector<int> send_counts(n), receive_counts(n), send_at(n), receive_at(n);
+  for (std::size_t k = 0; k < rounds; ++k) {
+    // The dense indices of rank r's planes in round k.
+    const auto window = [&](int r) {
+      const std::array<std::size_t, 2> p = band_planes(r);
+      const std::size_t a = std::min(p[0] + k * planes_a_round, p[1]), b = std::min(a + planes_a_round, p[1]);
+      return std::array<std::size_t, 2>{a * plane, b * plane};
+    };
+    std::fill(receive_counts.begin(), receive_counts.end(), 0);
+    for (int r = 0; r < size_; ++r) {
+      std::size_t mine = 0;
+      const auto w = window(r);
+      for (std::size_t d = w[0]; d < w[1]; ++d)
+        if (fluid[d] >= 0 && owner_of(fluid[d]) == rank_) ++mine;
+      send_counts[static_cast<std::size_t>(r)] = count(per_cell * mine);
+    }
+    const auto own = window(rank_);
+    for (std::size_t d = own[0]; d < own[1]; ++d)
+      if (fluid[d] >= 0) receive_counts[static_cast<std::size_t>(owner_of(fluid[d]))] += static_cast<int>(per_cell);
+    send_at[0] = receive_at[0] = 0;
+    for (std::size_t r = 1; r < n; ++r) {
+      send_at[r] = count(std::size_t(send_at[r - 1]) + std::size_t(send_counts[r - 1]));
+      receive_at[r] = count(std::size_t(receive_at[r - 1]) + std::size_t(receive_counts[r - 1]));
+    }
+    sent.resize(std::size_t(send_at[n - 1]) + std::size_t(send_counts[n - 1]));
+    received.resize(std::size_t(receive_at[n - 1]) + std::size_t(receive_counts[n - 1]));
+    double* out = sent.data();
+    for (int r = 0; r < size_; ++r) {
+      const auto w = window(r);
+      for (std::size_t d = w[0]; d < w[1]; ++d)
+        if (fluid[d] >= 0 && owner_of(fluid[d]) == rank_) {
+          const std::array<double, 3> v = solver_.velocity(fluid[d]);
+          out = std::copy(v.begin(), v.end(), out);
+          *out++ = solver_.density(fluid[d]);
+        }
+    }
+    check(MPI_Alltoallv(sent.data(), send_counts.data(), send_at.data(), MPI_DOUBLE, received.data(),
+                        receive_counts.data(), receive_at.data(), MPI_DOUBLE, comm_),
+          "MPI_Alltoallv of the output's moments");
+    for (std::size_t d = own[0]; d < own[1]; ++d) {
+      if (fluid[d] < 0) continue;
+      int& at = receive_at[static_cast<std::size_t>(owner_of(fluid[d]))];
+      const double* in = &received[static_cast<std::size_t>(at)];
+      at += static_cast<int>(per_cell);
+      std::copy_n(in, 3, &band.velocity[3 * (d - first)]);
+      band.density[d - first] = in[3];
+    }
+    output_bytes_peak_ = std::max(output_bytes_peak_, sizeof(double) * (sent.capacity() + received.capacity() +
+                                                                         band.velocity.size() + band.density.size()));
   }
-  return f;
+  return band;
 }
 
 std::vector<double> FluidRanks::gather_states(int root) {

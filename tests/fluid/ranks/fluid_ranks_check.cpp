@@ -46,6 +46,16 @@ Geometry dense_box() {
 
 void append(std::vector<double>& out, std::span<const double> v) { out.insert(out.end(), v.begin(), v.end()); }
 
+std::vector<double> gather_bands(const std::vector<double>& band, int rank, int size) {
+  const int mine = static_cast<int>(band.size());
+  std::vector<int> counts(static_cast<std::size_t>(size)), at(static_cast<std::size_t>(size), 0);
+  MPI_Gather(&mine, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
+  for (int r = 1; r < size; ++r) at[r] = at[r - 1] + counts[r - 1];
+  std::vector<double> whole(rank == 0 ? static_cast<std::size_t>(at[size - 1] + counts[size - 1]) : 0);
+  MPI_Gatherv(band.data(), mine, MPI_DOUBLE, whole.data(), counts.data(), at.data(), MPI_DOUBLE, 0, MPI_COMM_WORLD);
+  return whole;
+}
+
 // --storage: the populations each rank holds (as its solver reports them) against one process's,
 // S1: at most S1 (1 + imbalance) / N for its share plus its ghost layer, the bricks it holds but
 // does not own as the partition reports them (held_bricks(), each Q 8 lanes doubles), plus the
@@ -193,9 +203,11 @@ int run(int argc, char** argv) {
   const WorstCell worst = ranks ? ranks->worst_cell() : solver->worst_cell();
   if (ranks) {
     states = ranks->gather_states();
-    FluidRanks::Fields fields = ranks->gather_fields();
-    velocity = std::move(fields.velocity);
-    density = std::move(fields.density);
+    // Each rank's band of the fields as plexus-fluid writes it (FluidRanks::field_band), put
+    // together here on rank 0 in rank order: the bands tile the box.
+    const FluidRanks::Band band = ranks->field_band();
+    velocity = gather_bands(band.velocity, rank, size);
+    density = gather_bands(band.density, rank, size);
   } else {
     std::vector<std::uint32_t> slots;
     const std::span<const double> f = solver->populations();

@@ -18,6 +18,10 @@
 
 namespace plexus::io {
 
+namespace xdmf {
+struct NodeAttribute;
+}
+
 // A uniform Cartesian grid of nodes: node (i, j, k) sits at origin + dx * (i, j, k).
 struct UniformGrid {
   std::array<std::size_t, 3> nodes{0, 0, 0};  // nx, ny, nz
@@ -55,6 +59,10 @@ class FluidSeriesWriter {
   struct NoIndexYet {};
   FluidSeriesWriter(NoIndexYet, std::filesystem::path run_dir, UniformGrid grid, Precision precision);
   void write_index() const;
+  // Appends the snapshot `file` (its datasets `stored`) to the index and rewrites it.
+  void add_to_index(std::int64_t step, double time, const std::string& file,
+                    const std::vector<xdmf::NodeAttribute>& stored);
+  friend class FluidSeriesWriterMpi;  // rank 0 keeps the index of the snapshots all ranks write
 
   std::filesystem::path run_dir_;
   UniformGrid grid_;

@@ -8,6 +8,7 @@
 #pragma once
 #include <mpi.h>
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -63,12 +64,21 @@ class FluidRanks {
   // then holds (FluidSolver::hold_velocity): its velocity() of them is the single process's
   // (the interpolation after a step reads the cells the forces were spread to).
   void gather(std::span<const std::int32_t> cells, int root = 0);
-  // The dense velocity and density fields of the whole box (FluidSolver::velocity_field,
-  // density_field) on root, from every cell's owner; empty elsewhere. For output.
-  struct Fields {
+  // Output without a whole field on any rank (docs/fluid.md, "Output on several ranks"): rank r
+  // writes the z-planes band_planes(r) of the box (nz / size each, the first nz % size ranks one
+  // more; in rank order they tile the box), and field_band() brings it their moments.
+  std::array<std::size_t, 2> band_planes(int rank) const;
+  // This rank's band of the dense velocity (3 values a cell) and density fields, as
+  // FluidSolver::velocity_field() and density_field() hold them (solid cells 0), from every
+  // cell's owner (MPI_Alltoallv, each owner packing its cells in box order).
+  struct Band {
+    std::array<std::size_t, 2> planes{0, 0};
     std::vector<double> velocity, density;
   };
-  Fields gather_fields(int root = 0);
+  Band field_band();
+  // The most bytes of field buffers this rank held at once in field_band() so far: its band and
+  // the exchange's buffers (the test of the output on several ranks bounds it, tests/fluid/mpi.cmake).
+  std::size_t output_bytes_peak() const { return output_bytes_peak_; }
   // Every fluid cell's state (the state_slots values, fluid_slots order) on root; empty elsewhere.
   std::vector<double> gather_states(int root = 0);
   // The worst cell of every rank's worst_cell() (MPI_Allreduce), on every rank.
@@ -97,6 +107,7 @@ class FluidRanks {
   std::size_t halo_per_step_ = 0;
   MpiHaloExchange halo_;
   std::size_t q_ = 0;  // populations per cell
+  std::size_t output_bytes_peak_ = 0;
 };
 
 }  // namespace plexus::fluid
