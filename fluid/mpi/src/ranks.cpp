@@ -161,21 +161,39 @@ std::array<std::size_t, 2> FluidRanks::band_planes(int rank) const {
 }
 
 // Each rank sends the moments of its own cells to the ranks whose bands hold them and fills its
-// band from what it receives, in box order per sender. In rounds, each of at most an eighth of
-// every band's planes, so that the exchange's buffers are about an eighth of a band (a rank's
-// cells compact, as decompose() makes them, or spread evenly, as dealt round robin): a rank holds
-// its band and a fraction of it, never a whole field.
+// band from what it receives. In rounds, each of at most an eighth of every band's planes, so
+// that the exchange's buffers are about an eighth of a band (a rank's cells compact, as
+// decompose() makes them, or spread evenly, as dealt round robin): a rank holds its band and a
+// fraction of it, never a whole field. Both sides walk the cells in storage order (fluid_slots),
+// as the single process's velocity_field() does: the owner reads its populations brick by brick,
+// not a cell's populations scattered over the storage apiece as box order would.
 FluidRanks::Band FluidRanks::field_band() {
   constexpr std::size_t per_cell = 4;  // ux, uy, uz, rho
   constexpr std::size_t rounds_per_band = 8;
   const Geometry& g = solver_.geometry();
+  const std::size_t nz = static_cast<std::size_t>(g.nz), n = static_cast<std::size_t>(size_);
   const std::size_t plane = static_cast<std::size_t>(g.nx) * static_cast<std::size_t>(g.ny);
-  const std::int32_t* fluid = solver_.fluid_index();
-  const std::size_t n = static_cast<std::size_t>(size_);
+  const std::span<const std::int32_t> cells = solver_.fluid_slots();
   std::size_t most = 0;
   for (int r = 0; r < size_; ++r) most = std::max(most, band_planes(r)[1] - band_planes(r)[0]);
   const std::size_t planes_a_round = std::max<std::size_t>(1, (most + rounds_per_band - 1) / rounds_per_band);
   const std::size_t rounds = (most + planes_a_round - 1) / planes_a_round;
+  std::vector<std::size_t> plane_rank(nz), plane_round(nz);  // whose band a plane is in, in which round
+  for (int r = 0; r < size_; ++r) {
+    const std::array<std::size_t, 2> p = band_planes(r);
+    for (std::size_t z = p[0]; z < p[1]; ++z) {
+      plane_rank[z] = static_cast<std::size_t>(r);
+      plane_round[z] = (z - p[0]) / planes_a_round;
+    }
+  }
+  // Values sent to and received from each rank in each round (index round * n + rank).
+  std::vector<std::size_t> to(rounds * n, 0), from(rounds * n, 0);
+  for (std::int32_t c : cells) {
+    const std::size_t z = static_cast<std::size_t>(solver_.coordinates(c)[2]);
+    const std::size_t owner = static_cast<std::size_t>(owner_of(c));
+    if (owner == static_cast<std::size_t>(rank_)) to[plane_round[z] * n + plane_rank[z]] += per_cell;
+    if (plane_rank[z] == static_cast<std::size_t>(rank_)) from[plane_round[z] * n + owner] += per_cell;
+  }
   const auto count = [](std::size_t values) {
     if (values > static_cast<std::size_t>(std::numeric_limits<int>::max()))
       throw Error("fluid MPI: a round of the output's exchange holds more than 2^31 values",
@@ -184,56 +202,49 @@ FluidRanks::Band FluidRanks::field_band() {
   };
   Band band;
   band.planes = band_planes(rank_);
-  const std::size_t first = band.planes[0] * plane;
-  band.velocity.assign(3 * (band.planes[1] - band.planes[0]) * plane, 0.0);
-  band.density.assign((band.planes[1] - band.planes[0]) * plane, 0.0);
+  const std::size_t first = band.planes[0] * plane, band_cells = (band.planes[1] - band.planes[0]) * plane;
+  band.velocity.assign(3 * band_cells, 0.0);
+  band.density.assign(band_cells, 0.0);
   std::vector<double> sent, received;
   std::vector<int> send_counts(n), receive_counts(n), send_at(n), receive_at(n);
+  std::vector<std::size_t> cursor(n);
   for (std::size_t k = 0; k < rounds; ++k) {
-    // The dense indices of rank r's planes in round k.
-    const auto window = [&](int r) {
-      const std::array<std::size_t, 2> p = band_planes(r);
-      const std::size_t a = std::min(p[0] + k * planes_a_round, p[1]), b = std::min(a + planes_a_round, p[1]);
-      return std::array<std::size_t, 2>{a * plane, b * plane};
-    };
-    std::fill(receive_counts.begin(), receive_counts.end(), 0);
-    for (int r = 0; r < size_; ++r) {
-      std::size_t mine = 0;
-      const auto w = window(r);
-      for (std::size_t d = w[0]; d < w[1]; ++d)
-        if (fluid[d] >= 0 && owner_of(fluid[d]) == rank_) ++mine;
-      send_counts[static_cast<std::size_t>(r)] = count(per_cell * mine);
+    std::size_t sends = 0, receives = 0;
+    for (std::size_t r = 0; r < n; ++r) {
+      send_counts[r] = count(to[k * n + r]);
+      receive_counts[r] = count(from[k * n + r]);
+      send_at[r] = count(sends);
+      receive_at[r] = count(receives);
+      sends += to[k * n + r];
+      receives += from[k * n + r];
     }
-    const auto own = window(rank_);
-    for (std::size_t d = own[0]; d < own[1]; ++d)
-      if (fluid[d] >= 0) receive_counts[static_cast<std::size_t>(owner_of(fluid[d]))] += static_cast<int>(per_cell);
-    send_at[0] = receive_at[0] = 0;
-    for (std::size_t r = 1; r < n; ++r) {
-      send_at[r] = count(std::size_t(send_at[r - 1]) + std::size_t(send_counts[r - 1]));
-      receive_at[r] = count(std::size_t(receive_at[r - 1]) + std::size_t(receive_counts[r - 1]));
-    }
-    sent.resize(std::size_t(send_at[n - 1]) + std::size_t(send_counts[n - 1]));
-    received.resize(std::size_t(receive_at[n - 1]) + std::size_t(receive_counts[n - 1]));
-    double* out = sent.data();
-    for (int r = 0; r < size_; ++r) {
-      const auto w = window(r);
-      for (std::size_t d = w[0]; d < w[1]; ++d)
-        if (fluid[d] >= 0 && owner_of(fluid[d]) == rank_) {
-          const std::array<double, 3> v = solver_.velocity(fluid[d]);
-          out = std::copy(v.begin(), v.end(), out);
-          *out++ = solver_.density(fluid[d]);
-        }
+    sent.resize(sends);
+    received.resize(receives);
+    for (std::size_t r = 0; r < n; ++r) cursor[r] = static_cast<std::size_t>(send_at[r]);
+    for (std::int32_t c : cells) {
+      if (owner_of(c) != rank_) continue;
+      const std::size_t z = static_cast<std::size_t>(solver_.coordinates(c)[2]);
+      if (plane_round[z] != k) continue;
+      double* out = &sent[cursor[plane_rank[z]]];
+      cursor[plane_rank[z]] += per_cell;
+      const std::array<double, 3> v = solver_.velocity(c);
+      std::copy(v.begin(), v.end(), out);
+      out[3] = solver_.density(c);
     }
     check(MPI_Alltoallv(sent.data(), send_counts.data(), send_at.data(), MPI_DOUBLE, received.data(),
                         receive_counts.data(), receive_at.data(), MPI_DOUBLE, comm_),
           "MPI_Alltoallv of the output's moments");
-    for (std::size_t d = own[0]; d < own[1]; ++d) {
-      if (fluid[d] < 0) continue;
-      int& at = receive_at[static_cast<std::size_t>(owner_of(fluid[d]))];
-      const double* in = &received[static_cast<std::size_t>(at)];
-      at += static_cast<int>(per_cell);
-      std::copy_n(in, 3, &band.velocity[3 * (d - first)]);
-      band.density[d - first] = in[3];
+    for (std::size_t r = 0; r < n; ++r) cursor[r] = static_cast<std::size_t>(receive_at[r]);
+    for (std::int32_t c : cells) {
+      const std::array<int, 3> p = solver_.coordinates(c);
+      const std::size_t z = static_cast<std::size_t>(p[2]);
+      if (plane_rank[z] != static_cast<std::size_t>(rank_) || plane_round[z] != k) continue;
+      std::size_t& at = cursor[static_cast<std::size_t>(owner_of(c))];
+      const double* in = &received[at];
+      at += per_cell;
+      const std::size_t d = g.index(p[0], p[1], p[2]) - first;
+      std::copy_n(in, 3, &band.velocity[3 * d]);
+      band.density[d] = in[3];
     }
     output_bytes_peak_ = std::max(output_bytes_peak_, sizeof(double) * (sent.capacity() + received.capacity() +
                                                                          band.velocity.size() + band.density.size()));
