@@ -26,34 +26,13 @@
 
 #include "plexus/fluid/ranks.hpp"
 #include "plexus/fluid/solver.hpp"
+#include "bench_boxes.hpp"
 
 using namespace plexus::fluid;
+using plexus::bench::dense_box;
+using plexus::bench::pillar_box;
 
 namespace {
-
-Geometry dense_box(int n) {
-  Geometry g;
-  g.nx = g.ny = g.nz = n;
-  g.solid.assign(std::size_t(n) * n * n, 0);
-  for (auto& f : g.faces) f.kind = BoundaryKind::Periodic;
-  return g;
-}
-
-// The pillar box of bench_lbm.cpp: cylinders along z on a staggered grid between y walls.
-Geometry pillar_box(int n) {
-  Geometry g = dense_box(n);
-  g.face(Face::YMin).kind = g.face(Face::YMax).kind = BoundaryKind::Wall;
-  const double spacing = n / 4.0, radius = 0.33 * spacing;
-  for (int z = 0; z < n; ++z)
-    for (int y = 0; y < n; ++y)
-      for (int x = 0; x < n; ++x)
-        for (int i = 0; i < 5; ++i)
-          for (int j = 0; j < 5; ++j) {
-            const double cx = i * spacing + (j % 2) * spacing / 2, cy = j * spacing;
-            if (std::hypot(x - cx, y - cy) < radius) g.solid[g.index(x, y, z)] = 1;
-          }
-  return g;
-}
 
 // A line "Name:   1234 kB" of /proc/self/status, in MiB (0 where there is none).
 double status_mib(const char* name) {
