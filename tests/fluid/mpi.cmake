@@ -3,7 +3,9 @@
 if(PLEXUS_MPI)
   add_executable(fluid-ranks-check ${CMAKE_CURRENT_LIST_DIR}/ranks/fluid_ranks_check.cpp)
   target_link_libraries(fluid-ranks-check PRIVATE plexus::fluid_mpi plexus::fluid_start plexus::io_mpi plexus::common CLI11::CLI11 plexus::options)
-  # name | geometry | steps | extra arguments (comma separated)
+  # name | geometry | steps | extra arguments (comma separated). plexus_mask: a mask scene with inlet
+  # and outlet (the synthetic plexus at 2 um); mutation run: the odd steps' sweep exchange skipped
+  # fails it on 2 ranks.
   set(PLEXUS_RANKS_CASES
       "dense|dense|21|"
       "dense19|dense19|21|"
@@ -11,6 +13,7 @@ if(PLEXUS_MPI)
       "pillars|${PROJECT_SOURCE_DIR}/configs/pillars_channel.toml|15|--dx=2 um"
       "channel_dealt|${PROJECT_SOURCE_DIR}/configs/channel_poiseuille.toml|21|--round-robin"
       "pillars_dealt|${PROJECT_SOURCE_DIR}/configs/pillars_channel.toml|15|--dx=2 um,--round-robin"
+      "plexus_mask|${PROJECT_SOURCE_DIR}/configs/plexus_synthetic.toml|15|--dx=2 um"
       "capsule|dense|20|--capsule"
       "capsule_channel|${PROJECT_SOURCE_DIR}/configs/channel_poiseuille.toml|20|--capsule")
   foreach(entry IN LISTS PLEXUS_RANKS_CASES)
