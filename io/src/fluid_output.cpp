@@ -67,12 +67,7 @@ fs::path FluidSeriesWriter::write(std::int64_t step, double time, std::span<cons
   const auto [nx, ny, nz] = grid_.nodes;
   std::vector<xdmf::NodeAttribute> stored;
   detail::write_snapshot_file(path, step, time, [&](hid_t file) {
-    h5::write_attribute(file, "dx", grid_.dx);
-    h5::write_attribute(file, "dx_unit", std::string("m"));
-    h5::write_attribute(file, "origin", std::span<const double>(grid_.origin));
-    h5::write_attribute(file, "origin_unit", std::string("m"));
-    const std::array<double, 3> nodes{double(nx), double(ny), double(nz)};
-    h5::write_attribute(file, "nodes", std::span<const double>(nodes));
+    detail::write_grid_attributes(file, grid_);
     for (const NodeField& f : fields) {
       stored.push_back(detail::write_node_field(file, f.name, f, {nz, ny, nx}, precision_, name));
     }

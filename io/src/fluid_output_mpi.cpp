@@ -110,12 +110,7 @@ fs::path FluidSeriesWriterMpi::write(std::int64_t step, double time, std::span<c
     // Attributes as FluidSeriesWriter::write writes them (every rank the same values: HDF5 then
     // writes them once).
     detail::write_time_attributes(file, step, time);
-    h5::write_attribute(file, "dx", grid_.dx);
-    h5::write_attribute(file, "dx_unit", std::string("m"));
-    h5::write_attribute(file, "origin", std::span<const double>(grid_.origin));
-    h5::write_attribute(file, "origin_unit", std::string("m"));
-    const std::array<double, 3> nodes{double(nx), double(ny), double(nz)};
-    h5::write_attribute(file, "nodes", std::span<const double>(nodes));
+    detail::write_grid_attributes(file, grid_);
     for (const NodeField& f : band) stored.push_back(write_band(file, f, {nz, ny, nx}, planes, precision_, name));
     file.close("cannot close " + tmp.string());  // collective: every rank's planes are in the file
     if (rank_ == 0) commit_file(tmp, path);

@@ -3,6 +3,7 @@
 #include <plexus/common/error.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <regex>
 #include <type_traits>
@@ -67,6 +68,16 @@ void write_time_attributes(hid_t file, std::int64_t step, double time) {
   h5::write_attribute(file, "step", step);
   h5::write_attribute(file, "time", time);
   h5::write_attribute(file, "time_unit", std::string("s"));
+}
+
+void write_grid_attributes(hid_t file, const UniformGrid& grid) {
+  h5::write_attribute(file, "dx", grid.dx);
+  h5::write_attribute(file, "dx_unit", std::string("m"));
+  h5::write_attribute(file, "origin", std::span<const double>(grid.origin));
+  h5::write_attribute(file, "origin_unit", std::string("m"));
+  const auto [nx, ny, nz] = grid.nodes;
+  const std::array<double, 3> nodes{double(nx), double(ny), double(nz)};
+  h5::write_attribute(file, "nodes", std::span<const double>(nodes));
 }
 
 std::vector<StoredSnapshot> stored_snapshots(const std::filesystem::path& run_dir, const std::string& prefix,

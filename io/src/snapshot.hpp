@@ -34,6 +34,8 @@ xdmf::NodeAttribute write_node_field(hid_t loc, const std::string& name, const N
                                      const std::string& file);
 
 void write_time_attributes(hid_t file, std::int64_t step, double time);
+// The root attributes of a fluid snapshot: dx, origin (with units) and the node counts (docs/output.md).
+void write_grid_attributes(hid_t file, const UniformGrid& grid);
 
 // A snapshot file found in a run directory when a series resumes after a restart.
 struct StoredSnapshot {

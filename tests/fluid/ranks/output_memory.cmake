@@ -4,16 +4,7 @@
 # (FluidTeam::output_summary, FluidRanks::output_bytes_peak), must be at most 1.5 times its share
 # of the whole fields (4 doubles a cell over n ranks: its band of planes and the exchange's rounds)
 # plus two planes. Gathering the whole fields on rank 0 (two fields' worth there) fails it.
-file(MAKE_DIRECTORY ${WORK})
-file(READ ${SCENE} text)
-string(REPLACE "," ";" REPLACE "${REPLACE}")
-foreach(pair IN LISTS REPLACE)
-  string(REPLACE "=>" ";" pair "${pair}")
-  list(GET pair 0 from)
-  list(GET pair 1 to)
-  string(REPLACE "${from}" "${to}" text "${text}")
-endforeach()
-file(WRITE ${WORK}/scene.toml "${text}")
+include(${CMAKE_CURRENT_LIST_DIR}/rewrite_scene.cmake)
 foreach(n IN LISTS RANKS)
   execute_process(COMMAND ${PLEXUS} run ${WORK}/scene.toml --fluid-ranks ${n} --out ${WORK}/ranks${n} --overwrite
                   RESULT_VARIABLE rc OUTPUT_VARIABLE log ERROR_VARIABLE log)

@@ -7,17 +7,8 @@
 # bricks of spin_up.h5).
 # Mutation that makes it fail (tried): rank 0 skips the gather of the stencil cells after a step
 # (FluidTeam::step_here) -> the capsule's velocities, so cell_0.csv and the cell files, differ.
-file(MAKE_DIRECTORY ${WORK})
-file(READ ${SCENE} text)
-string(REPLACE "," ";" REPLACE "${REPLACE}")
-foreach(pair IN LISTS REPLACE)
-  string(REPLACE "=>" ";" pair "${pair}")
-  list(GET pair 0 from)
-  list(GET pair 1 to)
-  string(REPLACE "${from}" "${to}" text "${text}")
-endforeach()
+include(${CMAKE_CURRENT_LIST_DIR}/rewrite_scene.cmake)
 get_filename_component(scene_dir ${SCENE} DIRECTORY)
-file(WRITE ${WORK}/scene.toml "${text}")
 set(spin_up_args "")
 if(SPIN_UP)
   execute_process(COMMAND ${PLEXUS} spin-up ${WORK}/scene.toml --out ${WORK}/spun RESULT_VARIABLE rc
