@@ -219,11 +219,23 @@ bool answers_a_stranger(const std::string& endpoint, std::chrono::milliseconds t
   zmq::context_t ctx;
   const Frames garbage = {{std::byte{'G'}, std::byte{'E'}, std::byte{'T'}}};
   const auto deadline = std::chrono::steady_clock::now() + timeout;
+  // Every probe stays open: an ERROR that comes late, once the coupler has read the strangers
+  // queued before it, still counts.
+  std::vector<zmq::socket_t> probes;
   for (int k = 0; std::chrono::steady_clock::now() < deadline; ++k) {
-    zmq::socket_t probe = stranger_socket(ctx, endpoint, "probe-" + std::to_string(k), 0);
-    send_frames(probe, garbage);
-    const auto answer = receive(probe, false, 1200ms);
-    if (answer && answer->message && answer->message->type() == protocol::MessageType::error) return true;
+    probes.push_back(stranger_socket(ctx, endpoint, "probe-" + std::to_string(k), 0));
+    send_frames(probes.back(), garbage);
+    const auto next = std::chrono::steady_clock::now() + 400ms;
+    while (std::chrono::steady_clock::now() < next) {
+      std::vector<zmq::pollitem_t> items;
+      for (auto& probe : probes) items.push_back({probe.handle(), 0, ZMQ_POLLIN, 0});
+      if (zmq::poll(items, 50ms) <= 0) continue;
+      for (std::size_t i = 0; i < probes.size(); ++i) {
+        if (!(items[i].revents & ZMQ_POLLIN)) continue;
+        const auto answer = receive(probes[i], false, 0ms);
+        if (answer && answer->message && answer->message->type() == protocol::MessageType::error) return true;
+      }
+    }
   }
   return false;
 }

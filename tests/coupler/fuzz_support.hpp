@@ -57,7 +57,8 @@ Injected inject_strangers(const std::string& endpoint, const std::string& raw_ad
 
 // True when a new stranger's foreign bytes are answered with ERROR within `timeout`: the coupler
 // at `endpoint` still reads its socket. ERRORs to strangers are rate-limited (10 a second over
-// all of them, docs/protocol.md 4.1.1), so it asks anew, from another routing id, every 1.2 s.
+// all of them, docs/protocol.md 4.1.1), so it asks anew, from another routing id, every 0.4 s,
+// and takes a late answer to any of its questions.
 bool answers_a_stranger(const std::string& endpoint, std::chrono::milliseconds timeout);
 
 // A copy of tests/coupler/scenes/conform_membrane.toml (12 um box, a 42-node Skalak sphere) in a

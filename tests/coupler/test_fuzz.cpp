@@ -551,7 +551,9 @@ TEST(Fuzz, LiveRunIsUndisturbed) {
   const fuzz::Settings s = settings();
   const std::uint64_t seed = s.seed + 6;
   const fs::path dir = test::fresh_directory("fuzz-live");
-  constexpr int steps = 6000;  // 3 s at 2000 steps/s on an idle machine; the strangers need 1-2 s
+  // 6 s at 2000 steps/s on an idle machine; the strangers need 1-2 s, a new stranger is answered
+  // within 1.5 s after them. At 6000 steps the run once ended first under a loaded CI.
+  constexpr int steps = 12000;
   const fs::path scene = fuzz::small_coupled_scene(dir, steps, 1000, 2500);
   const auto t0 = std::chrono::steady_clock::now();
   ASSERT_EQ(test::run({test::program("plexus").string(), "run", scene.string(), "--out", (dir / "alone").string()},
@@ -569,12 +571,19 @@ TEST(Fuzz, LiveRunIsUndisturbed) {
   fuzz::Generator gen(seed);
   gen.flood_entries = 100000;
   const std::string socket = coupler::local_endpoint(fs::canonical(run));
+  const auto t_inject = std::chrono::steady_clock::now();
   const fuzz::Injected injected = fuzz::inject_strangers(socket, socket.substr(6), *run_session, gen, fuzz::scaled(300, s));
+  const auto t_probe = std::chrono::steady_clock::now();
+  const bool answered = fuzz::answers_a_stranger(socket, 10s);
+  const auto t_answer = std::chrono::steady_clock::now();
+  // Read after the probe: the probe's answer counts only from a run still under way.
   const bool still_running = !fuzz::wait_for_text(run / "coupler.log", "coupler: done:", 0ms);
-  std::cout << "live run (" << seed_text(seed) << "): " << injected.summary() << std::endl;
-  EXPECT_TRUE(still_running) << "the run ended before the strangers were done: raise `steps` (" << steps
-                             << ") so that the test disturbs a live run";
-  EXPECT_TRUE(fuzz::answers_a_stranger(socket, 10s)) << "the coupler stopped answering strangers during the run";
+  std::cout << "live run (" << seed_text(seed) << "): " << injected.summary() << "; injected in "
+            << std::chrono::duration<double>(t_probe - t_inject).count() << " s, a new stranger answered "
+            << std::chrono::duration<double>(t_answer - t_probe).count() << " s later" << std::endl;
+  EXPECT_TRUE(still_running) << "the run ended before the strangers were done and a new one was answered: raise `steps` ("
+                             << steps << ") so that the test disturbs a live run";
+  EXPECT_TRUE(answered) << "the coupler stopped answering strangers during the run";
   const int rc = plexus.wait(180s);
   ASSERT_EQ(rc, 0) << test::read_text(dir / "strangers.log");
   std::size_t compared = 0;

@@ -36,7 +36,9 @@ using namespace std::chrono_literals;
 
 namespace {
 
-constexpr int steps = 6000;  // 3 s at 2000 steps/s on an idle machine; the other user needs 1-2 s
+// 6 s at 2000 steps/s on an idle machine; the other user needs 1-2 s, and a new stranger is
+// answered within 1.5 s after it (fuzz::answers_a_stranger).
+constexpr int steps = 12000;
 
 // What the other user found, one bit each; 0 is the expected outcome.
 enum Found : int {
