@@ -19,4 +19,8 @@ for r in $(seq "$rounds"); do
 done
 median() { printf '%s\n' "$@" | sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
 t=$(median "${threads[@]}"); m=$(median "${ranks[@]}")
-echo "median of $rounds rounds: 1 rank x 2 threads $t MLUPS, 2 ranks x 1 thread $m MLUPS, ratio $(awk -v a="$m" -v b="$t" 'BEGIN {printf "%.2f", a / b}')"
+# Each round's ratio compares runs a few seconds apart; their median is the figure least moved by
+# this VM's load swings (docs/fluid.md).
+ratios=()
+for i in "${!threads[@]}"; do ratios+=("$(awk -v a="${ranks[$i]}" -v b="${threads[$i]}" 'BEGIN {printf "%.3f", a / b}')"); done
+echo "median of $rounds rounds: 1 rank x 2 threads $t MLUPS, 2 ranks x 1 thread $m MLUPS, ratio $(awk -v a="$m" -v b="$t" 'BEGIN {printf "%.2f", a / b}'); per-round ratios ${ratios[*]}, median $(median "${ratios[@]}")"
