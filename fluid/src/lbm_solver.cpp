@@ -373,7 +373,7 @@ class LbmSolver final : public FluidSolver {
                     "restart from an intact checkpoint of this scene");
       const std::int32_t cell = fluid_slots_[static_cast<std::size_t>(cells[k])];
       if (!owns(cell)) continue;
-      for (int i = 0; i < L::q; ++i) f_[stored_index(read_index(cell, i))] = states[L::q * k + i];
+      for (int i = 0; i < L::q; ++i) f_[read_at(cell, i)] = states[L::q * k + i];
       ++taken;
     }
     return taken;
@@ -438,11 +438,24 @@ class LbmSolver final : public FluidSolver {
     if (!owns(cell)) not_here(cell, "density");
     return cell_moments(cell).rho;
   }
+  void moments(std::span<const std::int32_t> cells, double* out) const override {
+    for (std::int32_t cell : cells)
+      if (!owns(cell)) not_here(cell, "moments");
+#pragma omp parallel for schedule(static) if (cells.size() >= parallel_threshold)
+    for (std::size_t k = 0; k < cells.size(); ++k) {
+      const kernels::Moments m = cell_moments(cells[k]);
+      double* o = out + 4 * k;
+      o[0] = m.u[0];
+      o[1] = m.u[1];
+      o[2] = m.u[2];
+      o[3] = m.rho;
+    }
+  }
 
   void set_equilibrium(std::int32_t cell, double rho, const std::array<double, 3>& u) override {
     require_populations("equilibrium");
     if (!owns(cell)) not_here(cell, "equilibrium");
-    for (int i = 0; i < L::q; ++i) f_[stored_index(read_index(cell, i))] = kernels::equilibrium<L>(i, rho, u.data());
+    for (int i = 0; i < L::q; ++i) f_[read_at(cell, i)] = kernels::equilibrium<L>(i, rho, u.data());
   }
 
   void change_relaxation(double tau) override {
@@ -461,13 +474,13 @@ class LbmSolver final : public FluidSolver {
       const std::int32_t cell = fluid_slots_[k];
       if (!owns(cell)) continue;
       double f[L::q], neq[L::q], g[3];
-      for (int i = 0; i < L::q; ++i) f[i] = f_[stored_index(read_index(cell, i))];
+      for (int i = 0; i < L::q; ++i) f[i] = f_[read_at(cell, i)];
       const kernels::Moments m = kernels::moments<L>(f, cell_force(cell, g));
       for (int i = 0; i < L::q; ++i) neq[i] = f[i] - kernels::equilibrium<L>(i, m.rho, m.u);
       const double rho = params_.rho0 + (m.rho - params_.rho0) * nu_ratio;
       for (int i = 0; i < L::q; ++i) {
         const double n_even = 0.5 * (neq[i] + neq[L::opposite[i]]), n_odd = 0.5 * (neq[i] - neq[L::opposite[i]]);
-        f_[stored_index(read_index(cell, i))] = kernels::equilibrium<L>(i, rho, m.u) + even * n_even + odd * n_odd;
+        f_[read_at(cell, i)] = kernels::equilibrium<L>(i, rho, m.u) + even * n_even + odd * n_odd;
       }
     }
     params_ = next;
@@ -503,7 +516,7 @@ class LbmSolver final : public FluidSolver {
 #pragma omp parallel for reduction(+ : mass) schedule(static) if (fluid_cells() >= parallel_threshold)
     for (std::size_t k = 0; k < fluid_slots_.size(); ++k)
       if (owns(fluid_slots_[k]))
-        for (int i = 0; i < L::q; ++i) mass += f_[stored_index(read_index(fluid_slots_[k], i))];
+        for (int i = 0; i < L::q; ++i) mass += f_[read_at(fluid_slots_[k], i)];
     return mass;
   }
 
@@ -772,15 +785,33 @@ class LbmSolver final : public FluidSolver {
   std::size_t read_index(std::int32_t cell, int i) const { return read_index(cell, i, steps_ % 2 == 0); }
   // The same for the step of the given parity.
   std::size_t read_index(std::int32_t cell, int i, bool even) const {
-    if (even) return static_cast<std::size_t>(i) * stride_ + cell;
+    const StoredSlot s = read_slot(cell, i, even);
+    return s.direction * stride_ + s.slot;
+  }
+  // stored_index(read_index(cell, i)) without its divisions (the output's and the outlet's
+  // reads of a distributed solver: docs/fluid.md, "Output on several ranks").
+  std::size_t read_at(std::int32_t cell, int i) const { return read_at(cell, i, steps_ % 2 == 0); }
+  std::size_t read_at(std::int32_t cell, int i, bool even) const {
+    const StoredSlot s = read_slot(cell, i, even);
+    if (!distributed_) return s.direction * stride_ + s.slot;
+    return s.direction * held_stride_ + kernels::lanes * static_cast<std::size_t>(held_brick_[s.slot / kernels::lanes]) +
+           s.slot % kernels::lanes;
+  }
+  // Where read_index() points: the direction's array and the slot in it.
+  struct StoredSlot {
+    std::size_t direction, slot;
+  };
+  StoredSlot read_slot(std::int32_t cell, int i, bool even) const {
+    const std::size_t here{static_cast<std::size_t>(cell)};
+    if (even) return {static_cast<std::size_t>(i), here};
     const std::int32_t brick = fluid_brick_[cell / kernels::lanes];
     // A wall behind the cell: f_i is where the even step left f*_opp(i) (lbm_sweep.hpp).
     if (bounce_of_[brick] != no_walls && (bounce_[bounce_of_[brick] + L::opposite[i]] >> (cell % kernels::lanes) & 1))
-      return static_cast<std::size_t>(i) * stride_ + cell;
+      return {static_cast<std::size_t>(i), here};
     const kernels::BrickRows& b = rows_[brick];
     const int a = axis_, ca = L::c[i][a], cb = L::c[i][(a + 1) % 3], cc = L::c[i][(a + 2) % 3];
-    return static_cast<std::size_t>(L::opposite[i]) * stride_ + b.row[kernels::row_of(-cb, -cc)] +
-           cell % kernels::lanes - ca;
+    return {static_cast<std::size_t>(L::opposite[i]),
+            static_cast<std::size_t>(b.row[kernels::row_of(-cb, -cc)] + cell % kernels::lanes - ca)};
   }
 
   // Body force plus the immersed-boundary force of a cell, or nullptr where both are zero.
@@ -804,18 +835,18 @@ class LbmSolver final : public FluidSolver {
   template <bool NextEven>
   void apply_outlet(const OutletCell& o) {
     double fd[L::q];
-    for (int i = 0; i < L::q; ++i) fd[i] = f_[stored_index(read_index(o.donor, i, NextEven))];
+    for (int i = 0; i < L::q; ++i) fd[i] = f_[read_at(o.donor, i, NextEven)];
     const kernels::Moments m = kernels::moments<L>(fd, nullptr);
     for (int i = 0; i < L::q; ++i)
       if (L::c[i][0] < 0)
-        f_[stored_index(read_index(o.cell, i, NextEven))] =
+        f_[read_at(o.cell, i, NextEven)] =
             fd[i] + (params_.rho0 - m.rho) / m.rho * kernels::equilibrium<L>(i, m.rho, m.u);
   }
 
   kernels::Moments cell_moments(std::int32_t cell) const {
     require_populations("moments");
     double f[L::q], g[3];
-    for (int i = 0; i < L::q; ++i) f[i] = f_[stored_index(read_index(cell, i))];
+    for (int i = 0; i < L::q; ++i) f[i] = f_[read_at(cell, i)];
     return kernels::moments<L>(f, cell_force(cell, g));
   }
 
@@ -1229,6 +1260,13 @@ std::size_t FluidSolver::brick_of(std::int32_t) const { not_distributable(); }
 void FluidSolver::state_slots(std::int32_t, std::vector<std::uint32_t>&) const { not_distributable(); }
 std::span<double> FluidSolver::mutable_populations() { not_distributable(); }
 std::span<const std::int32_t> FluidSolver::fluid_slots() const { not_distributable(); }
+void FluidSolver::moments(std::span<const std::int32_t> cells, double* out) const {
+  for (std::size_t k = 0; k < cells.size(); ++k) {
+    const std::array<double, 3> u = velocity(cells[k]);
+    std::copy(u.begin(), u.end(), out + 4 * k);
+    out[4 * k + 3] = density(cells[k]);
+  }
+}
 WorstCell FluidSolver::worst_cell() const { not_distributable(); }
 std::optional<Instability> FluidSolver::instability(const WorstCell&) const { not_distributable(); }
 std::vector<std::vector<std::uint32_t>> FluidSolver::held_bricks(std::span<const int>, int) const { not_distributable(); }

@@ -187,15 +187,17 @@ std::array<std::size_t, 2> FluidRanks::band_planes(int rank) const {
 }
 
 // Each rank sends the moments of its own cells to the ranks whose bands hold them and fills its
-// band from what it receives. In rounds, each of at most an eighth of every band's planes, so
-// that the exchange's buffers are about an eighth of a band (a rank's cells compact, as
+// band from what it receives. In rounds, each of at most a sixteenth of every band's planes, so
+// that the exchange's buffers are a sixteenth of a band each way (a rank's cells compact, as
 // decompose() makes them, or spread evenly, as dealt round robin): a rank holds its band and a
-// fraction of it, never a whole field. Both sides walk the cells in storage order (fluid_slots),
+// fraction of it, never a whole field. Both sides take the cells in storage order (fluid_slots),
 // as the single process's velocity_field() does: the owner reads its populations brick by brick,
-// not a cell's populations scattered over the storage apiece as box order would.
-FluidRanks::Band FluidRanks::field_band() {
-  constexpr std::size_t per_cell = 4;  // ux, uy, uz, rho
-  constexpr std::size_t rounds_per_band = 8;
+// not a cell's populations scattered over the storage apiece as box order would. Which cells go
+// where is the same at every output: OutputPlan, made at the first by one walk of the lattice.
+// (Each output walking every cell of the lattice twice a round, as before, took 1.05 s of a
+// 2-rank 128^3 box's output: docs/fluid.md, "Output on several ranks".)
+void FluidRanks::plan_output() {
+  constexpr std::size_t rounds_per_band = 16;
   const Geometry& g = solver_.geometry();
   const std::size_t nz = static_cast<std::size_t>(g.nz), n = static_cast<std::size_t>(size_);
   const std::size_t plane = static_cast<std::size_t>(g.nx) * static_cast<std::size_t>(g.ny);
@@ -203,23 +205,59 @@ FluidRanks::Band FluidRanks::field_band() {
   std::size_t most = 0;
   for (int r = 0; r < size_; ++r) most = std::max(most, band_planes(r)[1] - band_planes(r)[0]);
   const std::size_t planes_a_round = std::max<std::size_t>(1, (most + rounds_per_band - 1) / rounds_per_band);
-  const std::size_t rounds = (most + planes_a_round - 1) / planes_a_round;
-  std::vector<std::size_t> plane_rank(nz), plane_round(nz);  // whose band a plane is in, in which round
+  OutputPlan& o = output_plan_;
+  o.rounds = (most + planes_a_round - 1) / planes_a_round;
+  o.planes = band_planes(rank_);
+  std::vector<std::uint32_t> plane_rank(nz), plane_round(nz);  // whose band a plane is in, in which round
   for (int r = 0; r < size_; ++r) {
     const std::array<std::size_t, 2> p = band_planes(r);
     for (std::size_t z = p[0]; z < p[1]; ++z) {
-      plane_rank[z] = static_cast<std::size_t>(r);
-      plane_round[z] = (z - p[0]) / planes_a_round;
+      plane_rank[z] = static_cast<std::uint32_t>(r);
+      plane_round[z] = static_cast<std::uint32_t>((z - p[0]) / planes_a_round);
     }
   }
-  // Values sent to and received from each rank in each round (index round * n + rank).
-  std::vector<std::size_t> to(rounds * n, 0), from(rounds * n, 0);
-  for (std::int32_t c : cells) {
+  // Cells sent to and received from each rank in each round (index round * n + rank).
+  o.send_cells.assign(o.rounds * n + 1, 0);
+  o.receive_cells.assign(o.rounds * n + 1, 0);
+  const auto where = [&](std::int32_t c) {
     const std::size_t z = static_cast<std::size_t>(solver_.coordinates(c)[2]);
-    const std::size_t owner = static_cast<std::size_t>(owner_of(c));
-    if (owner == static_cast<std::size_t>(rank_)) to[plane_round[z] * n + plane_rank[z]] += per_cell;
-    if (plane_rank[z] == static_cast<std::size_t>(rank_)) from[plane_round[z] * n + owner] += per_cell;
+    return std::array<std::size_t, 3>{plane_round[z] * n, plane_rank[z], static_cast<std::size_t>(owner_of(c))};
+  };
+  for (std::int32_t c : cells) {
+    const auto [round, band, owner] = where(c);
+    if (owner == static_cast<std::size_t>(rank_)) ++o.send_cells[round + band + 1];
+    if (band == static_cast<std::size_t>(rank_)) ++o.receive_cells[round + owner + 1];
   }
+  for (std::size_t k = 1; k < o.send_cells.size(); ++k) {
+    o.send_cells[k] += o.send_cells[k - 1];
+    o.receive_cells[k] += o.receive_cells[k - 1];
+  }
+  o.send.resize(o.send_cells.back());
+  o.receive.resize(o.receive_cells.back());
+  std::vector<std::size_t> send_at(o.send_cells.begin(), o.send_cells.end() - 1),
+      receive_at(o.receive_cells.begin(), o.receive_cells.end() - 1);
+  const std::size_t first = o.planes[0] * plane;
+  if ((o.planes[1] - o.planes[0]) * plane > std::numeric_limits<std::uint32_t>::max())
+    throw Error("fluid MPI: rank " + std::to_string(rank_) + "'s band of the output holds more than 2^32 cells",
+                "run on more ranks (each rank writes nz / ranks z-planes of the box)");
+  for (std::int32_t c : cells) {
+    const auto [round, band, owner] = where(c);
+    if (owner == static_cast<std::size_t>(rank_)) o.send[send_at[round + band]++] = c;
+    if (band == static_cast<std::size_t>(rank_)) {
+      const std::array<int, 3> p = solver_.coordinates(c);
+      o.receive[receive_at[round + owner]++] = static_cast<std::uint32_t>(g.index(p[0], p[1], p[2]) - first);
+    }
+  }
+  o.made = true;
+}
+
+FluidRanks::Band FluidRanks::field_band() {
+  constexpr std::size_t per_cell = 4;  // ux, uy, uz, rho: FluidSolver::moments()
+  if (!output_plan_.made) plan_output();
+  const OutputPlan& o = output_plan_;
+  const Geometry& g = solver_.geometry();
+  const std::size_t n = static_cast<std::size_t>(size_);
+  const std::size_t plane = static_cast<std::size_t>(g.nx) * static_cast<std::size_t>(g.ny);
   const auto count = [](std::size_t values) {
     if (values > static_cast<std::size_t>(std::numeric_limits<int>::max()))
       throw Error("fluid MPI: a round of the output's exchange holds more than 2^31 values",
@@ -227,53 +265,37 @@ FluidRanks::Band FluidRanks::field_band() {
     return static_cast<int>(values);
   };
   Band band;
-  band.planes = band_planes(rank_);
-  const std::size_t first = band.planes[0] * plane, band_cells = (band.planes[1] - band.planes[0]) * plane;
+  band.planes = o.planes;
+  const std::size_t band_cells = (band.planes[1] - band.planes[0]) * plane;
   band.velocity.assign(3 * band_cells, 0.0);
   band.density.assign(band_cells, 0.0);
   std::vector<double> sent, received;
   std::vector<int> send_counts(n), receive_counts(n), send_at(n), receive_at(n);
-  std::vector<std::size_t> cursor(n);
-  for (std::size_t k = 0; k < rounds; ++k) {
-    std::size_t sends = 0, receives = 0;
+  for (std::size_t k = 0; k < o.rounds; ++k) {
+    const std::size_t send_first = o.send_cells[k * n], receive_first = o.receive_cells[k * n];
     for (std::size_t r = 0; r < n; ++r) {
-      send_counts[r] = count(to[k * n + r]);
-      receive_counts[r] = count(from[k * n + r]);
-      send_at[r] = count(sends);
-      receive_at[r] = count(receives);
-      sends += to[k * n + r];
-      receives += from[k * n + r];
+      send_counts[r] = count(per_cell * (o.send_cells[k * n + r + 1] - o.send_cells[k * n + r]));
+      receive_counts[r] = count(per_cell * (o.receive_cells[k * n + r + 1] - o.receive_cells[k * n + r]));
+      send_at[r] = count(per_cell * (o.send_cells[k * n + r] - send_first));
+      receive_at[r] = count(per_cell * (o.receive_cells[k * n + r] - receive_first));
     }
-    sent.resize(sends);
-    received.resize(receives);
-    for (std::size_t r = 0; r < n; ++r) cursor[r] = static_cast<std::size_t>(send_at[r]);
-    for (std::int32_t c : cells) {
-      if (owner_of(c) != rank_) continue;
-      const std::size_t z = static_cast<std::size_t>(solver_.coordinates(c)[2]);
-      if (plane_round[z] != k) continue;
-      double* out = &sent[cursor[plane_rank[z]]];
-      cursor[plane_rank[z]] += per_cell;
-      const std::array<double, 3> v = solver_.velocity(c);
-      std::copy(v.begin(), v.end(), out);
-      out[3] = solver_.density(c);
-    }
+    sent.resize(per_cell * (o.send_cells[(k + 1) * n] - send_first));
+    received.resize(per_cell * (o.receive_cells[(k + 1) * n] - receive_first));
+    solver_.moments(std::span<const std::int32_t>(o.send).subspan(send_first, o.send_cells[(k + 1) * n] - send_first),
+                    sent.data());
     check(MPI_Alltoallv(sent.data(), send_counts.data(), send_at.data(), MPI_DOUBLE, received.data(),
                         receive_counts.data(), receive_at.data(), MPI_DOUBLE, comm_),
           "MPI_Alltoallv of the output's moments");
-    for (std::size_t r = 0; r < n; ++r) cursor[r] = static_cast<std::size_t>(receive_at[r]);
-    for (std::int32_t c : cells) {
-      const std::array<int, 3> p = solver_.coordinates(c);
-      const std::size_t z = static_cast<std::size_t>(p[2]);
-      if (plane_rank[z] != static_cast<std::size_t>(rank_) || plane_round[z] != k) continue;
-      std::size_t& at = cursor[static_cast<std::size_t>(owner_of(c))];
-      const double* in = &received[at];
-      at += per_cell;
-      const std::size_t d = g.index(p[0], p[1], p[2]) - first;
+    const double* in = received.data();
+    for (std::size_t j = receive_first; j < o.receive_cells[(k + 1) * n]; ++j, in += per_cell) {
+      const std::size_t d = o.receive[j];
       std::copy_n(in, 3, &band.velocity[3 * d]);
       band.density[d] = in[3];
     }
-    output_bytes_peak_ = std::max(output_bytes_peak_, sizeof(double) * (sent.capacity() + received.capacity() +
-                                                                         band.velocity.size() + band.density.size()));
+    output_bytes_peak_ =
+        std::max(output_bytes_peak_, sizeof(double) * (sent.capacity() + received.capacity() + band.velocity.size() +
+                                                       band.density.size()) +
+                                         o.bytes());
   }
   return band;
 }

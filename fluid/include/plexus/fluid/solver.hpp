@@ -117,6 +117,9 @@ class FluidSolver {
   // Macroscopic moments of the current populations (eqs. 5-6 of the seed, Guo's half-force shift).
   virtual std::array<double, 3> velocity(std::int32_t cell) const = 0;
   virtual double density(std::int32_t cell) const = 0;
+  // The moments of many cells at once: ux, uy, uz, rho of cells[k] at out[4 k] (the output on
+  // several ranks); each cell as velocity() and density() give it.
+  virtual void moments(std::span<const std::int32_t> cells, double* out) const;
 
   // Sets the populations of a fluid cell to the equilibrium of (rho, u) (initial conditions).
   virtual void set_equilibrium(std::int32_t cell, double rho, const std::array<double, 3>& u) = 0;

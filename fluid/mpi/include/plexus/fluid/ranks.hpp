@@ -72,8 +72,9 @@ class FluidRanks {
     std::vector<double> velocity, density;
   };
   Band field_band();
-  // The most bytes of field buffers this rank held at once in field_band() so far: its band and
-  // the exchange's buffers (the test of the output on several ranks bounds it, tests/fluid/mpi.cmake).
+  // The most bytes of field buffers this rank held at once in field_band() so far: its band, the
+  // exchange's buffers and its plan (the test of the output on several ranks bounds it,
+  // tests/fluid/ranks/output_memory.cmake).
   std::size_t output_bytes_peak() const { return output_bytes_peak_; }
   // Every fluid cell's state (the state_slots values, fluid_slots order) on root; empty elsewhere.
   std::vector<double> gather_states(int root = 0);
@@ -94,6 +95,22 @@ class FluidRanks {
   template <class Value>
   std::vector<double> gather_values(std::span<const std::int32_t> cells, std::size_t per_cell, int root, Value&& value);
   int owner_of(std::int32_t cell) const { return decomposition_.owner[solver_.brick_of(cell)]; }
+  // Which cells field_band() sends and where those it receives go, the same at every output: in
+  // round r the cells send[send_cells[r n + k] .. send_cells[r n + k + 1]) go to rank k, and the
+  // cells from rank k, receive_cells[r n + k] .., land at receive[j] of the band (cells from the
+  // band's first plane). Made at the first output by one walk of the lattice.
+  struct OutputPlan {
+    bool made = false;
+    std::size_t rounds = 0;
+    std::array<std::size_t, 2> planes{0, 0};
+    std::vector<std::size_t> send_cells, receive_cells;
+    std::vector<std::int32_t> send;
+    std::vector<std::uint32_t> receive;
+    std::size_t bytes() const {
+      return sizeof(std::size_t) * (send_cells.capacity() + receive_cells.capacity()) + 4 * (send.capacity() + receive.capacity());
+    }
+  };
+  void plan_output();
 
   MPI_Comm comm_;
   FluidSolver& solver_;
@@ -104,6 +121,7 @@ class FluidRanks {
   MpiHaloExchange halo_;
   std::size_t q_ = 0;  // populations per cell
   std::size_t output_bytes_peak_ = 0;
+  OutputPlan output_plan_;
 };
 
 }  // namespace plexus::fluid
