@@ -1,8 +1,11 @@
 # Faults of coupled runs through `plexus run`: participants killed or frozen mid-run, the
 # coupler frozen, an unstable flow; and CURVE between the real programs.
 plexus_test(test_faults SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_faults.cpp
-            LIBS plexus_coupled_test_support LABEL integration TIMEOUT 60)
+            LIBS plexus_coupled_test_support LABEL integration TIMEOUT 120)
 add_dependencies(test_faults ${PLEXUS_COUPLED_PROGRAMS})
+if(PLEXUS_MPI)  # the unstable flow on 2 fluid ranks
+  target_compile_definitions(test_faults PRIVATE PLEXUS_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+endif()
 
 if(TARGET plexus::transport)
   plexus_test(test_faults_curve SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_faults_curve.cpp

@@ -190,9 +190,13 @@ TEST(Faults, CouplerStoppedMidRun) {
 // Plane Poiseuille flow driven by a body force far too strong for tau = 0.51: the steady peak
 // velocity g H^2 / (8 nu) would be ~10^3 in lattice units. No velocity is given, so the static
 // Mach check passes; the fluid's stability check (every 50 steps, fluid/src/lbm_solver.cpp)
-// must stop the run.
-TEST(Faults, UnstableFlowStopsWithStepLocationValueAndFix) {
-  const fs::path dir = fresh_directory("fault-unstable");
+// must stop the run. `ranks`: extra arguments of plexus run (the fluid on several ranks).
+struct Unstable {
+  long long step = 0;
+  std::string cell, mach;
+};
+Unstable unstable_flow_stops(const std::string& name, const std::vector<std::string>& ranks) {
+  const fs::path dir = fresh_directory(name);
   const fs::path scene = dir / "unstable.toml";
   std::ofstream(scene) << box_channel_scene("unstable-channel", R"(["8 um", "4 um", "20 um"])", "BGK", "0.51")
                        << R"(body_force = ["1e11 N/m^3", "0 N/m^3", "0 N/m^3"]
@@ -202,34 +206,61 @@ steps = 5000
 every = 10
 fluid = ["velocity"]
 )";
-  ASSERT_EQ(run({program("plexus").string(), "check", scene.string()}, dir / "check.log", 30s), 0)
+  Unstable found;
+  EXPECT_EQ(run({program("plexus").string(), "check", scene.string()}, dir / "check.log", 30s), 0)
       << read_text(dir / "check.log");
   const fs::path out = dir / "run";
-  const int status = run({program("plexus").string(), "run", scene.string(), "--out", out.string()}, dir / "plexus.log", 50s);
+  std::vector<std::string> command{program("plexus").string(), "run", scene.string(), "--out", out.string()};
+  command.insert(command.end(), ranks.begin(), ranks.end());
+  const int status = run(command, dir / "plexus.log", 50s);
   const std::string output = read_text(dir / "plexus.log");
-  ASSERT_NE(status, -1) << output;
+  if (!ranks.empty())
+    EXPECT_NE(read_text(out / "fluid.log").find("fluid: " + ranks.back() + " ranks"), std::string::npos)
+        << read_text(out / "fluid.log");
+  EXPECT_NE(status, -1) << output;
   EXPECT_NE(status, 0) << output;
   std::smatch m;
-  ASSERT_TRUE(std::regex_search(output, m,
-                                std::regex("fluid unstable at step ([0-9]+), cell \\(([0-9]+), ([0-9]+), ([0-9]+)\\): "
-                                           "local Mach number ([0-9.e+-]+) > limit 0.1; fix: [^\\n]*tau")))
-      << output;
-  const long long step = std::stoll(m[1]);
-  EXPECT_EQ(step % 50, 0) << "checked every 50 steps";
-  const double mach = std::stod(m[5]);
+  if (!std::regex_search(output, m,
+                         std::regex("fluid unstable at step ([0-9]+), cell \\(([0-9]+, [0-9]+, [0-9]+)\\): "
+                                    "local Mach number ([0-9.e+-]+) > limit 0.1; fix: [^\\n]*tau"))) {
+    ADD_FAILURE() << output;
+    return found;
+  }
+  found = {std::stoll(m[1]), m[2], m[3]};
+  EXPECT_EQ(found.step % 50, 0) << "checked every 50 steps";
+  const double mach = std::stod(found.mach);
   EXPECT_GT(mach, 0.1);
-  EXPECT_GE(fault_step(output, "coupler: run aborted: fluid"), step - 1) << output;
+  EXPECT_GE(fault_step(output, "coupler: run aborted: fluid"), found.step - 1) << output;
 
   // The last field dump, under <run>/instability/, holds the offending velocity: its largest
   // |u| / c_s in lattice units (u dt / dx) is the reported Mach number.
-  const fs::path dump = out / "instability" / snapshot("fluid", step);
-  ASSERT_TRUE(fs::exists(dump)) << output;
+  const fs::path dump = out / "instability" / snapshot("fluid", found.step);
+  EXPECT_TRUE(fs::exists(dump)) << output;
+  if (!fs::exists(dump)) return found;
   const auto u = read_dataset(dump, "/velocity");
   const double nu = 1.2e-3 / 1025, dx = 1e-6, dt = (0.51 - 0.5) / 3 * dx * dx / nu;
   double peak = 0;
   for (std::size_t i = 0; i + 2 < u.size(); i += 3) peak = std::max(peak, std::hypot(u[i], u[i + 1], u[i + 2]));
   EXPECT_NEAR(peak * dt / dx / std::sqrt(1.0 / 3.0), mach, 0.01 * mach);
   expect_outputs_readable(out, dir / "outputs.log");
+  return found;
 }
+
+TEST(Faults, UnstableFlowStopsWithStepLocationValueAndFix) { unstable_flow_stops("fault-unstable", {}); }
+
+#ifdef PLEXUS_MPIEXEC
+// The same on two fluid ranks: the stability check is a reduction over the ranks (FluidRanks::
+// worst_cell) and the dump is written in bands (FluidTeam::write_fields); the step, the cell and
+// the Mach number are the one process's, digit for digit. Mutation run: each rank keeping its
+// own worst cell (`worst_ = solver.worst_cell()` in fluid/app/team.cpp instead of the reduction
+// ranks_->worst_cell()) makes rank 0 report cell (0, 0, 2) for the one process's (0, 0, 17).
+TEST(Faults, UnstableFlowOnTwoFluidRanksStopsAsOneProcessDoes) {
+  const Unstable one = unstable_flow_stops("fault-unstable-one", {});
+  const Unstable two = unstable_flow_stops("fault-unstable-ranks", {"--fluid-ranks", "2"});
+  EXPECT_EQ(two.step, one.step);
+  EXPECT_EQ(two.cell, one.cell);
+  EXPECT_EQ(two.mach, one.mach);
+}
+#endif
 
 }  // namespace
