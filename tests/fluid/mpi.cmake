@@ -9,6 +9,7 @@ if(PLEXUS_MPI)
   set(PLEXUS_RANKS_CASES
       "dense|dense|21|"
       "dense19|dense19|21|"
+      "slab|slab|21|"
       "channel|${PROJECT_SOURCE_DIR}/configs/channel_poiseuille.toml|21|"
       "pillars|${PROJECT_SOURCE_DIR}/configs/pillars_channel.toml|15|--dx=2 um"
       "channel_dealt|${PROJECT_SOURCE_DIR}/configs/channel_poiseuille.toml|21|--round-robin"
@@ -118,7 +119,15 @@ if(PLEXUS_MPI AND "coupler" IN_LIST PLEXUS_COMPONENTS AND "membrane" IN_LIST PLE
                    "-DREPLACE=duration = \"10 ms\"=>duration = \"0.1 ms\",interval = \"2 ms\"=>interval = \"0.05 ms\""
                    -DRANKS=2\;3 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/fluid_ranks_plexus_run_pillars
                    -P ${CMAKE_CURRENT_LIST_DIR}/ranks/plexus_run.cmake)
-  set_tests_properties(fluid_ranks_plexus_run_capsule fluid_ranks_plexus_run_channel fluid_ranks_plexus_run_spin_up fluid_ranks_plexus_run_pillars PROPERTIES
+  # A channel 3 planes thick on 4 ranks: rank 3 has no band of planes and writes an empty
+  # selection of every dataset in the collective HDF5 write (FluidRanks::band_planes).
+  add_test(NAME fluid_ranks_plexus_run_thin
+           COMMAND ${CMAKE_COMMAND} -DPLEXUS=$<TARGET_FILE:plexus> -DPYTHON=/usr/bin/python3
+                   -DSCENE=${PROJECT_SOURCE_DIR}/configs/channel_poiseuille.toml
+                   "-DREPLACE=duration = \"2 ms\"=>duration = \"0.2 ms\",interval = \"0.5 ms\"=>interval = \"0.1 ms\",\"20 um\"=>\"3 um\""
+                   -DRANKS=4\;3 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/fluid_ranks_plexus_run_thin
+                   -P ${CMAKE_CURRENT_LIST_DIR}/ranks/plexus_run.cmake)
+  set_tests_properties(fluid_ranks_plexus_run_capsule fluid_ranks_plexus_run_channel fluid_ranks_plexus_run_spin_up fluid_ranks_plexus_run_pillars fluid_ranks_plexus_run_thin PROPERTIES
                        LABELS integration TIMEOUT 300 ENVIRONMENT "${PLEXUS_RANKS_ENV}")
 endif()
 

@@ -1,7 +1,8 @@
 // The fluid on N MPI ranks against one process, bit for bit (tests/fluid/mpi.cmake).
 //   fluid-ranks-check GEOMETRY --steps N --out FILE [--serial] [--capsule] [--round-robin] [--storage]
 //                     [--checkpoint DIR --at S] [--restart DIR]
-// GEOMETRY: `dense` (a periodic box with a body force, D3Q27 BGK), `dense19` (the same, D3Q19
+// GEOMETRY: `dense` (a periodic box with a body force, D3Q27 BGK), `slab` (the same, 3 planes
+// thick), `dense19` (the dense box, D3Q19
 // TRT), or a scene file (its fluid: lattice, collision, tau, boundaries; `--dx` overrides the
 // scene's). Every cell starts from the equilibrium of a smooth density and velocity wave. --capsule adds a sphere of immersed-boundary points near the box centre, spread and
 // interpolated every step and moved by the interpolated velocity (the coupled step of DESIGN.md
@@ -42,11 +43,13 @@ using namespace plexus::fluid;
 
 namespace {
 
-Geometry dense_box() {
+// slab: 3 z-planes, fewer than the ranks of the 4-rank run, so rank 3 writes no band of the output
+// (FluidRanks::band_planes) and still takes part in every exchange.
+Geometry dense_box(bool slab = false) {
   Geometry g;
   g.nx = 24;
   g.ny = 14;
-  g.nz = 12;
+  g.nz = slab ? 3 : 12;
   g.solid.assign(static_cast<std::size_t>(g.nx) * g.ny * g.nz, 0);
   for (auto& f : g.faces) f.kind = BoundaryKind::Periodic;
   return g;
@@ -126,8 +129,8 @@ int run(int argc, char** argv) {
   Geometry geo;
   FluidParams params;
   DeltaKernel kernel = DeltaKernel::Cosine4;
-  if (geometry_name == "dense" || geometry_name == "dense19") {
-    geo = dense_box();
+  if (geometry_name == "dense" || geometry_name == "dense19" || geometry_name == "slab") {
+    geo = dense_box(geometry_name == "slab");
     params.tau = 0.8;
     params.body_force = {1e-6, 2e-7, -1e-7};
     if (geometry_name == "dense19") {
