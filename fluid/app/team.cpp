@@ -229,7 +229,7 @@ void FluidTeam::step(FluidSolver& solver) {
 void FluidTeam::step_here(FluidSolver& solver, int check_interval) {
   solver.step();
   if (check_interval > 0 && solver.steps_done() % check_interval == 0) worst_ = ranks_->worst_cell();
-  ranks_->gather(solver.force_field().touched);
+  ranks_->gather(solver.force_field().touched);  // each rank's own: the held cells it spread to
 }
 
 std::optional<Instability> FluidTeam::check_stability(const FluidSolver& solver) const {

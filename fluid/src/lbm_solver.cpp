@@ -52,6 +52,8 @@
 
 namespace plexus::fluid {
 
+static_assert(ForceField::lanes == kernels::lanes, "the force field's bricks are the storage's");
+
 std::string Instability::message() const {
   char where[160];
   std::snprintf(where, sizeof where, "fluid unstable at step %lld, cell (%d, %d, %d): ",
@@ -186,8 +188,11 @@ class LbmSolver final : public FluidSolver {
     if (storage == Storage::whole) {
       allocate(stride_);  // ghosts and solid lanes: finite values, at rest
       for (std::int32_t cell : fluid_slots_) set_equilibrium(cell, params_.rho0, {0, 0, 0});
+      force_.resize(stride_);
+    } else {
+      force_.hold({}, 0);  // nothing held until distribute()
     }
-    force_.resize(stride_);
+    peak_force_field_bytes_ = force_.bytes();
     build_links();
   }
 
@@ -573,6 +578,7 @@ class LbmSolver final : public FluidSolver {
     r.population_bytes = f_.size() * sizeof(double);
     r.peak_population_bytes = peak_population_bytes_;
     r.stored_populations = L::q * stride_;
+    r.peak_force_field_bytes = peak_force_field_bytes_;
     return r;
   }
 
@@ -672,6 +678,15 @@ class LbmSolver final : public FluidSolver {
       }
       f_ = std::move(f);
     }
+    // The force field in the same held numbering (ForceField::hold), what was spread kept.
+    ForceField spread = std::move(force_);
+    force_ = ForceField{};
+    force_.hold(held_brick_, held.size());
+    for (std::int32_t cell : spread.touched) {
+      const std::size_t i = static_cast<std::size_t>(spread.index(cell));
+      force_.add(cell, spread.g[3 * i], spread.g[3 * i + 1], spread.g[3 * i + 2]);
+    }
+    peak_force_field_bytes_ = std::max(peak_force_field_bytes_, force_.bytes());
     distributed_ = true;
   }
 
@@ -783,17 +798,20 @@ class LbmSolver final : public FluidSolver {
            cell % kernels::lanes - ca;
   }
 
-  // Body force plus the immersed-boundary force of a cell, or nullptr where both are zero.
-  const double* cell_force(std::size_t x, double* g) const {
-    const bool touched = force_.is_touched[x] != 0;
+  // Body force plus the immersed-boundary force of a cell, or nullptr where both are zero. On a
+  // distributed solver only of a cell it holds (every caller reads owned cells).
+  const double* cell_force(std::int32_t cell, double* g) const {
+    const std::int64_t x = force_.index(cell);
+    const bool touched = x >= 0 && force_.is_touched[static_cast<std::size_t>(x)] != 0;
     if (!touched && !has_body_force_) return nullptr;
     g[0] = params_.body_force[0];
     g[1] = params_.body_force[1];
     g[2] = params_.body_force[2];
     if (touched) {
-      g[0] += force_.g[3 * x];
-      g[1] += force_.g[3 * x + 1];
-      g[2] += force_.g[3 * x + 2];
+      const double* in = &force_.g[3 * static_cast<std::size_t>(x)];
+      g[0] += in[0];
+      g[1] += in[1];
+      g[2] += in[2];
     }
     return g;
   }
@@ -862,7 +880,9 @@ class LbmSolver final : public FluidSolver {
   [[gnu::always_inline]] inline void sweep_brick(const SweepContext& x, std::size_t b, const kernels::BrickRows& rows,
                                                  const MovingLink* moving, const MovingLink* moving_end) {
     using kernels::Forcing;
-    const std::size_t cell = rows_[b].row[kernels::row_of(0, 0)];  // lane 0's cell id, for the force field
+    // Lane 0's index in the force field: its slot in x.f, the cell id on one process, the held
+    // slot on a distributed solver, whose force field is numbered as its populations (ForceField::hold).
+    const std::size_t cell = rows.row[kernels::row_of(0, 0)];
     std::uint64_t any_touched;  // the lanes flags of the brick at once
     static_assert(kernels::lanes == sizeof any_touched);
     std::memcpy(&any_touched, x.touched + cell, sizeof any_touched);
@@ -1188,6 +1208,7 @@ class LbmSolver final : public FluidSolver {
   std::size_t stride_ = 0;                     // distance between the arrays of two directions
   std::vector<double, HugePageAllocator<double>> f_;
   std::size_t peak_population_bytes_ = 0;      // StorageReport::peak_population_bytes
+  std::size_t peak_force_field_bytes_ = 0;     // StorageReport::peak_force_field_bytes
   std::vector<Link> links_;                    // periodic, closed after the sweep
   std::vector<std::uint32_t> link_brick_;      // the fluid brick of each periodic link's cell
   static constexpr std::uint32_t no_walls = std::numeric_limits<std::uint32_t>::max();

@@ -7,6 +7,7 @@
 #include <set>
 
 #include "plexus/common/error.hpp"
+#include "plexus/fluid/ibm.hpp"
 #include "plexus/fluid/partition.hpp"
 #include "plexus/fluid/shapes.hpp"
 #include "plexus/fluid/solver.hpp"
@@ -197,4 +198,54 @@ TEST(HaloPlan, ADeferredSolverAllocatesOnlyItsHeldBricks) {
       EXPECT_DOUBLE_EQ(solver->density(cell), p.rho0);
     }
   }
+}
+
+// The force field of a distributed solver spans its held bricks only, numbered as its held
+// populations (ForceField::hold): nothing before distribute(), 25 B a held slot after. Spreading
+// on it skips the bricks it does not hold, and each cell it owns gets the single process's force,
+// bit for bit (the same adds in the same order), and its velocity (Guo's half-force shift) reads it. Mutation run: the constructor's force_.resize(stride_) for Storage::deferred
+// too (the field whole on every rank) -> the peak is the whole storage's and this fails.
+TEST(HaloPlan, ADistributedSolverHoldsTheForceFieldOfItsHeldBricksOnly) {
+  const std::vector<Pillar> pillars{{20, 12, 5}};
+  Geometry geo = pillar_channel({48, 24, 6}, pillars, true, periodic_ends());
+  FluidParams p;
+  p.tau = 0.8;
+  auto whole = make_solver(geo, p);
+  auto solver = make_solver(geo, p, Storage::deferred);
+  EXPECT_EQ(solver->storage().peak_force_field_bytes, 0u);
+  const Decomposition d = decompose(*solver, 3);
+  const std::vector<std::vector<std::uint32_t>> held = solver->held_bricks(d.owner, 3);
+  solver->distribute(d.owner, 1, nullptr);
+  const std::size_t held_slots = 8 * held[1].size(), stored_slots = whole->storage().stored_populations / 27;
+  EXPECT_EQ(solver->storage().peak_force_field_bytes, 25 * held_slots);
+  EXPECT_EQ(whole->storage().peak_force_field_bytes, 25 * stored_slots);
+  EXPECT_LT(held_slots, stored_slots);
+
+  // Points along the channel, over every rank's bricks.
+  std::vector<double> X, F;
+  for (int k = 0; k < 40; ++k) {
+    X.insert(X.end(), {1.1 * k + 0.3, 5.5 + 0.25 * (k % 7), 2.7 + 0.1 * (k % 5)});
+    F.insert(F.end(), {1e-3 * (k % 3 - 1), 2e-3, -1e-3 * (k % 4)});
+  }
+  EXPECT_EQ(spread_forces(DeltaKernel::Peskin4, X, F, *whole), 0u);
+  EXPECT_EQ(spread_forces(DeltaKernel::Peskin4, X, F, *solver), 0u);
+  const std::set<std::int32_t> here(solver->force_field().touched.begin(), solver->force_field().touched.end());
+  std::size_t owned = 0;
+  for (std::int32_t cell : whole->force_field().touched) {
+    const bool is_held = std::binary_search(held[1].begin(), held[1].end(), static_cast<std::uint32_t>(cell / 8));
+    EXPECT_EQ(here.count(cell), is_held ? 1u : 0u) << "cell " << cell;
+    if (d.owner[solver->brick_of(cell)] != 1) continue;
+    ++owned;
+    const std::size_t i = static_cast<std::size_t>(solver->force_field().index(cell));
+    const std::array<double, 3> u = solver->velocity(cell), v = whole->velocity(cell);
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_EQ(solver->force_field().g[3 * i + a], whole->force_field().g[3 * static_cast<std::size_t>(cell) + a]);
+      EXPECT_DOUBLE_EQ(u[a], v[a]) << "cell " << cell << " axis " << a;  // the same force, populations at rest
+    }
+  }
+  EXPECT_GT(owned, 0u);
+  EXPECT_LT(here.size(), whole->force_field().touched.size());
+  solver->force_field().clear();
+  EXPECT_TRUE(solver->force_field().touched.empty());
+  for (std::uint8_t t : solver->force_field().is_touched) EXPECT_EQ(t, 0);
 }

@@ -169,14 +169,32 @@ std::vector<double> FluidRanks::gather_values(std::span<const std::int32_t> cell
 }
 
 void FluidRanks::gather(std::span<const std::int32_t> cells, int root) {
-  if (size_ == 1 || cells.empty()) return;  // the same list on every rank: all skip alike
-  const std::vector<double> u = gather_values(cells, 3, root, [&](std::int32_t c, double* out) {
-    const std::array<double, 3> v = solver_.velocity(c);
-    std::copy(v.begin(), v.end(), out);
-  });
-  if (rank_ != root) return;
-  for (std::size_t k = 0; k < cells.size(); ++k)
-    if (owner_of(cells[k]) != root) solver_.hold_velocity(cells[k], {u[3 * k], u[3 * k + 1], u[3 * k + 2]});
+  if (size_ == 1) return;
+  constexpr std::size_t per_cell = 4;  // the cell id (exact in a double), ux, uy, uz
+  std::vector<double> mine;
+  if (rank_ != root)
+    for (std::int32_t c : cells)
+      if (owner_of(c) == rank_) {
+        const std::array<double, 3> v = solver_.velocity(c);
+        mine.insert(mine.end(), {static_cast<double>(c), v[0], v[1], v[2]});
+      }
+  const int count = static_cast<int>(mine.size());
+  std::vector<int> counts(rank_ == root ? static_cast<std::size_t>(size_) : 0);
+  check(MPI_Gather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, root, comm_), "MPI_Gather of the velocity counts");
+  if (rank_ != root) {
+    if (count > 0)
+      check(MPI_Send(mine.data(), count, MPI_DOUBLE, root, HaloPlan::phases, comm_), "MPI_Send of velocities to the root");
+    return;
+  }
+  for (int r = 0; r < size_; ++r) {
+    const int n = counts[static_cast<std::size_t>(r)];
+    if (r == root || n == 0) continue;
+    mine.resize(static_cast<std::size_t>(n));
+    check(MPI_Recv(mine.data(), n, MPI_DOUBLE, r, HaloPlan::phases, comm_, MPI_STATUS_IGNORE),
+          "MPI_Recv of velocities on the root");
+    for (std::size_t k = 0; k + per_cell <= mine.size(); k += per_cell)
+      solver_.hold_velocity(static_cast<std::int32_t>(mine[k]), {mine[k + 1], mine[k + 2], mine[k + 3]});
+  }
 }
 
 std::array<std::size_t, 2> FluidRanks::band_planes(int rank) const {

@@ -30,7 +30,9 @@ using plexus::stencil_width;
 // g(x) += sum_l F_l D(x - X_l) into fluid.force_field() (eq. 15); F_l in lattice force units
 // (force density times a cell volume of 1). Serial: ForceField::add appends to its touched list,
 // so concurrent adds from points with overlapping stencils would race; the stencil weights are
-// computed in parallel. Returns the number of points with no fluid cell in their stencil.
+// computed in parallel. On a distributed solver the cells of bricks the rank does not hold are
+// skipped (ForceField::add): every rank spreads every point, each keeps its held cells' sums.
+// Returns the number of points with no fluid cell in their stencil.
 std::size_t spread_forces(DeltaKernel kernel, std::span<const double> positions, std::span<const double> forces,
                           FluidSolver& fluid);
 

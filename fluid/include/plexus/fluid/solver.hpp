@@ -55,6 +55,9 @@ struct StorageReport {
   // The largest array of populations this solver ever allocated: the whole storage's if it was
   // built with Storage::whole, else its held bricks' (docs/fluid.md, "Start-up on several ranks").
   std::size_t peak_population_bytes = 0;
+  // The same of the force field's arrays (ForceField::bytes, 25 B an index): the whole storage's
+  // slots with Storage::whole, else only lanes x the held bricks (from distribute() on).
+  std::size_t peak_force_field_bytes = 0;
 };
 
 // The worst fluid cell of check_stability(): the first non-finite one, else the largest Mach
@@ -109,7 +112,8 @@ class FluidSolver {
   virtual const FluidParams& params() const = 0;
   virtual std::size_t fluid_cells() const = 0;
   // Dense map of the whole box (index x + nx (y + ny z)) to a fluid cell, -1 for solid. A cell is
-  // the solver's storage slot: ids are not 0 .. fluid_cells() - 1, and ForceField spans all slots.
+  // the solver's storage slot: ids are not 0 .. fluid_cells() - 1. ForceField spans all slots on
+  // one process, a rank's held bricks on a distributed solver (ForceField::index).
   virtual const std::int32_t* fluid_index() const = 0;
   virtual std::array<int, 3> coordinates(std::int32_t cell) const = 0;
 

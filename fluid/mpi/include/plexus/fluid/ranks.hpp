@@ -56,9 +56,11 @@ class FluidRanks {
   const MpiHaloExchange& halo() const { return halo_; }
   const FluidSolver& solver() const { return solver_; }
 
-  // The owners of `cells` (the same list on every rank) send root their velocities, which root
-  // then holds (FluidSolver::hold_velocity): its velocity() of them is the single process's
-  // (the interpolation after a step reads the cells the forces were spread to).
+  // Every rank sends root the velocities of the cells of its `cells` it owns, which root then
+  // holds (FluidSolver::hold_velocity): its velocity() of them is the single process's. Each
+  // rank's own list: its ForceField::touched, the held cells it spread forces to, so that the
+  // owners together send every cell the interpolation after a step reads (at the positions the
+  // forces were spread from). Collective: one MPI_Gather of the counts, then the sends.
   void gather(std::span<const std::int32_t> cells, int root = 0);
   // Output without a whole field on any rank (docs/fluid.md, "Output on several ranks"): rank r
   // writes the z-planes band_planes(r) of the box (nz / size each, the first nz % size ranks one
