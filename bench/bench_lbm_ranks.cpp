@@ -7,7 +7,8 @@
 // (even) between two barriers; MLUPS = fluid cells x S / wall time; the median and best of K.
 // Communication: the largest rank's seconds in MpiHaloExchange::exchange over its wall time.
 // Memory: the largest rank's populations (StorageReport::population_bytes) against one process's,
-// and its resident and peak resident set (VmRSS, VmHWM of /proc/self/status) after the run; the
+// its force field's largest arrays (StorageReport::peak_force_field_bytes) against one process's
+// (25 B a stored slot), and its resident and peak resident set (VmRSS, VmHWM of /proc/self/status) after the run; the
 // start-up: the wall time from the geometry to a distributed solver at rest (the ranks build it
 // without populations, Storage::deferred, and allocate their held bricks' only), the slowest rank.
 #include <mpi.h>
@@ -85,10 +86,12 @@ int main(int argc, char** argv) {
   MPI_Reduce(&exchange, &most, 1, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
   std::uint64_t bytes = ranks ? ranks->halo().bytes_sent_per_step() : 0, all = 0;
   MPI_Reduce(&bytes, &all, 1, MPI_UINT64_T, MPI_SUM, 0, MPI_COMM_WORLD);
-  const double memory[4] = {solver->storage().population_bytes / 1048576.0, status_mib("VmRSS"), status_mib("VmHWM"),
-                            solver->storage().peak_population_bytes / 1048576.0};
-  double largest[4];
-  MPI_Reduce(memory, largest, 4, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
+  const double memory[5] = {solver->storage().population_bytes / 1048576.0, status_mib("VmRSS"), status_mib("VmHWM"),
+                            solver->storage().peak_population_bytes / 1048576.0,
+                            solver->storage().peak_force_field_bytes / 1048576.0};
+  double largest[5];
+  MPI_Reduce(memory, largest, 5, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
+  const double whole_force = 25.0 * double(solver->storage().stored_populations) / 27 / 1048576.0;  // D3Q27
   if (rank == 0) {
     std::sort(rates.begin(), rates.end());
     std::printf("%d rank(s) x %d thread(s), %s %d^3 (%zu fluid cells), D3Q27 BGK, %d x %d steps: MLUPS median %.1f "
@@ -103,6 +106,8 @@ int main(int argc, char** argv) {
                 "resident %.1f MiB, peak resident %.1f MiB; start-up %.2f s\n",
                 largest[0], whole_bytes / 1048576.0, largest[0] * 1048576.0 / double(whole_bytes), largest[3], largest[1],
                 largest[2], slowest_start);
+    std::printf("  force field of the largest rank: %.1f MiB (one process %.1f MiB: %.3f)\n", largest[4], whole_force,
+                largest[4] / whole_force);
   }
   MPI_Finalize();
   return 0;

@@ -317,17 +317,19 @@ void print_fluid_ranks(const fluid::Geometry& g, const fluid::FluidParams& param
     most_ghost = std::max(most_ghost, held[r].size() - owned[r]);
   }
   const auto bytes = [&](std::size_t bricks) { return brick_bytes * double(bricks + 2); };  // + 16 slots of padding
-  // Not divided yet: ForceField (3 doubles and a flag a stored slot), the solid mask and
-  // fluid_index() (1 + 4 bytes a cell of the box).
+  // The force field spans the held bricks as the populations do (ForceField::hold: 3 doubles and
+  // a flag a slot). Not divided yet: the solid mask and fluid_index() (1 + 4 bytes a cell of the box).
   // The ghost layer counts every held brick the rank does not own: the other ranks' fluid bricks
   // across its cuts, and the solid and outside bricks around its own, which one process stores too.
   std::printf("             populations a rank %.2f to %.2f MiB (one process %.2f MiB: %.3f to %.3f of it, 1/%d = %.3f), "
               "the ghost layer (bricks held, not owned) %zu to %zu bricks (%.3f to %.3f)\n"
-              "             held whole on every rank: the force field %.2f MiB, the geometry and cell maps %.2f MiB\n",
+              "             force field a rank %.2f to %.2f MiB (one process %.2f MiB); held whole on every rank: "
+              "the geometry and cell maps %.2f MiB\n",
               bytes(fewest) / mib, bytes(most_held) / mib, double(whole.population_bytes) / mib,
               bytes(fewest) / double(whole.population_bytes), bytes(most_held) / double(whole.population_bytes), ranks,
               1.0 / ranks, least_ghost, most_ghost, brick_bytes * double(least_ghost) / double(whole.population_bytes),
               brick_bytes * double(most_ghost) / double(whole.population_bytes),
+              25.0 * 8 * double(fewest) / mib, 25.0 * 8 * double(most_held) / mib,
               25.0 * 8 * double(whole.held_bricks) / mib, 5.0 * double(g.cell_count()) / mib);
 }
 

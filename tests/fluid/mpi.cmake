@@ -37,7 +37,8 @@ if(PLEXUS_MPI)
 endif()
 
 # The populations each rank holds: at most its share of one process's plus its ghost layer as the
-# partition reports it (fluid-ranks-check --storage; the mutation run is named there).
+# partition reports it, and its force field at most 25 B a held slot (fluid-ranks-check --storage;
+# the mutation runs are named there).
 if(PLEXUS_MPI)
   foreach(entry IN ITEMS "channel|${PROJECT_SOURCE_DIR}/configs/channel_poiseuille.toml|"
                          "pillars|${PROJECT_SOURCE_DIR}/configs/pillars_channel.toml|--dx=2 um")

@@ -72,11 +72,15 @@ std::vector<double> gather_bands(const std::vector<double>& band, int rank, int 
 // Mutations run (docs/fluid.md): FluidSolver::distribute() keeping the whole array (hold() of every
 // stored brick) fails on every rank; so does building the whole solver and then distributing it
 // (make_solver ignoring Storage::deferred: the start-up before this check was added).
+// The force field's largest arrays (StorageReport::peak_force_field_bytes) at most 25 B (3 doubles
+// and a flag) a slot of the rank's held bricks, 8 a brick: its share and ghost layer again, never
+// one process's. Mutation run (docs/fluid.md): ForceField::hold() sizing the arrays to every
+// stored slot again (lanes x held_brick.size()) fails on every rank.
 int check_storage(const FluidSolver& solver, const Decomposition& d, int rank, int size) {
-  const std::uint64_t mine = solver.storage().peak_population_bytes;
+  const std::uint64_t mine[2] = {solver.storage().peak_population_bytes, solver.storage().peak_force_field_bytes};
   const std::size_t whole_bytes = solver.storage().stored_populations * sizeof(double);  // one process's
-  std::vector<std::uint64_t> held_bytes(static_cast<std::size_t>(size));
-  MPI_Gather(&mine, 1, MPI_UINT64_T, held_bytes.data(), 1, MPI_UINT64_T, 0, MPI_COMM_WORLD);
+  std::vector<std::uint64_t> peaks(2 * static_cast<std::size_t>(size));
+  MPI_Gather(mine, 2, MPI_UINT64_T, peaks.data(), 2, MPI_UINT64_T, 0, MPI_COMM_WORLD);
   if (rank != 0) return 0;
   const std::size_t q = solver.params().lattice == LatticeKind::D3Q19 ? 19 : 27;
   const double brick_bytes = 8.0 * q * 8, padding = 16.0 * q * 8;
@@ -84,16 +88,26 @@ int check_storage(const FluidSolver& solver, const Decomposition& d, int rank, i
   std::vector<std::size_t> owned(static_cast<std::size_t>(size), 0);
   for (int r : d.owner) ++owned[static_cast<std::size_t>(r)];
   int code = 0;
+  const double whole_force = 25.0 * double(whole_bytes) / (8.0 * q);  // one process's: 25 B a stored slot
   for (int r = 0; r < size; ++r) {
+    const std::uint64_t held_bytes_r = peaks[2 * static_cast<std::size_t>(r)], force = peaks[2 * static_cast<std::size_t>(r) + 1];
+    const double force_bound = 25.0 * 8 * double(held[r].size());
+    std::printf("fluid-ranks-check: rank %d held at most %.1f KiB of force field (one process %.1f KiB: %.3f): bound "
+                "%.1f KiB (%zu held bricks)\n",
+                r, force / 1024.0, whole_force / 1024, double(force) / whole_force, force_bound / 1024, held[r].size());
+    if (double(force) > force_bound) {
+      std::printf("fluid-ranks-check: rank %d holds more force field than its held bricks'\n", r);
+      code = 1;
+    }
     const std::size_t ghost = held[r].size() - owned[r];
     const double share = double(whole_bytes) * (1 + d.imbalance()) / size, halo = brick_bytes * double(ghost);
     const double bound = share + halo + padding;
     std::printf("fluid-ranks-check: rank %d held at most %.1f KiB of populations (one process %.1f KiB: %.3f); its share "
                 "1/%d %s %.1f KiB, its ghost layer %zu bricks %.1f KiB (%.3f of one process): bound %.1f KiB\n",
-                r, held_bytes[r] / 1024.0, whole_bytes / 1024.0, double(held_bytes[r]) / double(whole_bytes), size,
+                r, held_bytes_r / 1024.0, whole_bytes / 1024.0, double(held_bytes_r) / double(whole_bytes), size,
                 d.imbalance() > 0 ? "(with the imbalance)" : "", share / 1024, ghost, halo / 1024, halo / double(whole_bytes),
                 bound / 1024);
-    if (double(held_bytes[r]) > bound) {
+    if (double(held_bytes_r) > bound) {
       std::printf("fluid-ranks-check: rank %d holds more than its share and ghost layer\n", r);
       code = 1;
     }
