@@ -74,8 +74,10 @@ std::vector<double> gather_bands(const std::vector<double>& band, int rank, int 
 // (make_solver ignoring Storage::deferred: the start-up before this check was added).
 // The force field's largest arrays (StorageReport::peak_force_field_bytes) at most 25 B (3 doubles
 // and a flag) a slot of the rank's held bricks, 8 a brick: its share and ghost layer again, never
-// one process's. Mutation run (docs/fluid.md): ForceField::hold() sizing the arrays to every
-// stored slot again (lanes x held_brick.size()) fails on every rank.
+// one process's. Mutations run (docs/fluid.md): distribute() sizing the force field to every
+// stored slot again (force_.hold(held_brick_, brick_key_.size()) in LbmSolver::hold) fails all
+// four runs on every rank, and so does the constructor's force_.resize(stride_) with
+// Storage::deferred too (the field whole from the start); fluid_ranks_capsule passes with both.
 int check_storage(const FluidSolver& solver, const Decomposition& d, int rank, int size) {
   const std::uint64_t mine[2] = {solver.storage().peak_population_bytes, solver.storage().peak_force_field_bytes};
   const std::size_t whole_bytes = solver.storage().stored_populations * sizeof(double);  // one process's
