@@ -38,6 +38,9 @@
 #include <cstring>
 #include <new>
 #include <cstdio>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 #include <limits>
 #include <string>
 #include <unordered_map>
@@ -67,6 +70,14 @@ constexpr double cs = 0.57735026918962576;  // sqrt(1/3)
 // 2-core VM shared with other jobs: one thread 2.4 s, two threads 4.4 s with OMP_WAIT_POLICY=PASSIVE
 // and 29 s with GOMP's default spinning (a spinning thread takes the core its partner needs).
 constexpr std::size_t parallel_threshold = 32768;
+
+int omp_thread() {
+#ifdef _OPENMP
+  return omp_get_thread_num();
+#else
+  return 0;
+#endif
+}
 
 std::string num(double v) {
   char b[32];
@@ -339,6 +350,25 @@ class LbmSolver final : public FluidSolver {
     for (const OutletCell& o : outlet_cells_)
       if (owner[brick_of(o.cell)] == rank) owned_outlets_.push_back(o);
     exchange_ = exchange;
+    // Per parity, the owned bricks (numbers k of owned_bricks_) whose sweep writes a population this
+    // rank sends after it, then the others: a marker per held population of the sent lists.
+    for (int parity = 0; parity < 2; ++parity) {
+      std::vector<std::uint32_t>& order = sweep_order_[parity];
+      order.clear();
+      if (!exchange) continue;
+      std::vector<bool> sent(f_.size(), false);
+      for (std::uint32_t whole : exchange->sent(3 * parity)) sent[stored_index(whole)] = true;
+      std::vector<std::uint32_t> interior;
+      for (std::size_t k = 0; k < owned_bricks_.size(); ++k) {
+        bool sends = false;
+        sweep_access(owned_bricks_[k], parity == 0, [&](std::uint32_t i, bool write) {
+          if (write && !sends) sends = sent[stored_index(i)];
+        });
+        (sends ? order : interior).push_back(static_cast<std::uint32_t>(k));
+      }
+      boundary_bricks_[parity] = order.size();
+      order.insert(order.end(), interior.begin(), interior.end());
+    }
   }
 
   std::size_t stored_index(std::size_t whole) const override {
@@ -573,6 +603,8 @@ class LbmSolver final : public FluidSolver {
     r.population_bytes = f_.size() * sizeof(double);
     r.peak_population_bytes = peak_population_bytes_;
     r.stored_populations = L::q * stride_;
+    r.owned_bricks = distributed_ ? owned_bricks_.size() : rows_.size();
+    r.boundary_bricks = boundary_bricks_;
     return r;
   }
 
@@ -686,6 +718,30 @@ class LbmSolver final : public FluidSolver {
                     "decompose for the number of ranks the fluid runs on");
   }
 
+  // visit(population index, write) for what the sweep of fluid brick b reads and writes (phase 0
+  // if even, else 3; for_each_access).
+  template <class Visit>
+  void sweep_access(std::size_t b, bool even, Visit&& visit) const {
+    const auto index = [](std::size_t v) { return static_cast<std::uint32_t>(v); };
+    const kernels::BrickRows& rows = rows_[b];
+    const std::size_t own = rows.row[kernels::row_of(0, 0)];
+    const std::uint8_t* walls = bounce_of_[b] == no_walls ? nullptr : &bounce_[bounce_of_[b]];
+    for (int l = 0; l < kernels::lanes; ++l) {
+      if (!(fluid_lanes_[b] >> l & 1)) continue;
+      const auto cell = static_cast<std::int32_t>(own + l);
+      for (int i = 0; i < L::q; ++i) {
+        visit(index(read_index(cell, i, even)), false);
+        const int ca = L::c[i][axis_], cb = L::c[i][(axis_ + 1) % 3], cc = L::c[i][(axis_ + 2) % 3];
+        if (even || (walls && (walls[i] >> l & 1)))
+          visit(index(L::opposite[i] * stride_ + own + l), true);
+        else
+          visit(index(i * stride_ + rows.row[kernels::row_of(cb, cc)] + l + ca), true);
+      }
+    }
+    for (std::uint32_t k = moving_links_begin_[b]; k < moving_links_begin_[b + 1]; ++k)
+      visit(even ? moving_links_[k].ghost : moving_links_[k].partner, true);
+  }
+
   // visit(rank, population index, write) for every population a phase (HaloPlan) reads and
   // writes, with the rank that does it: the owner of the brick, of the link's cell, of the outlet
   // cell. The sweep reads and writes exactly what collide_stream_brick does for the fluid lanes
@@ -702,23 +758,7 @@ class LbmSolver final : public FluidSolver {
       for (std::size_t b = 0; b < rows_.size(); ++b) {
         if (!sweep_only.empty() && !sweep_only[b]) continue;
         const int r = owner[b];
-        const kernels::BrickRows& rows = rows_[b];
-        const std::size_t own = rows.row[kernels::row_of(0, 0)];
-        const std::uint8_t* walls = bounce_of_[b] == no_walls ? nullptr : &bounce_[bounce_of_[b]];
-        for (int l = 0; l < kernels::lanes; ++l) {
-          if (!(fluid_lanes_[b] >> l & 1)) continue;
-          const auto cell = static_cast<std::int32_t>(own + l);
-          for (int i = 0; i < L::q; ++i) {
-            visit(r, index(read_index(cell, i, even)), false);
-            const int ca = L::c[i][axis_], cb = L::c[i][(axis_ + 1) % 3], cc = L::c[i][(axis_ + 2) % 3];
-            if (even || (walls && (walls[i] >> l & 1)))
-              visit(r, index(L::opposite[i] * stride_ + own + l), true);
-            else
-              visit(r, index(i * stride_ + rows.row[kernels::row_of(cb, cc)] + l + ca), true);
-          }
-        }
-        for (std::uint32_t k = moving_links_begin_[b]; k < moving_links_begin_[b + 1]; ++k)
-          visit(r, even ? moving_links_[k].ghost : moving_links_[k].partner, true);
+        sweep_access(b, even, [&](std::uint32_t i, bool write) { visit(r, i, write); });
       }
     } else if (phase % 3 == 1) {
       for (std::size_t k = 0; k < links_.size(); ++k) {
@@ -936,11 +976,32 @@ class LbmSolver final : public FluidSolver {
     const std::size_t bricks = owned_bricks_.size();
     const bool parallel = owned_cells_ >= parallel_threshold;
     const int phase = Even ? 0 : 3;
-#pragma omp parallel for schedule(static) if (parallel)
-    for (std::size_t k = 0; k < bricks; ++k)
+    const auto brick = [&](std::size_t k) {
       sweep_brick<Even, C, A>(x, owned_bricks_[k], owned_rows_[k], owned_moving_links_.data() + owned_moving_begin_[k],
                               owned_moving_links_.data() + owned_moving_begin_[k + 1]);
-    if (exchange_) exchange_->exchange(phase, f_.data());
+    };
+    if (exchange_ && exchange_->overlap) {
+      const std::uint32_t* order = sweep_order_[Even ? 0 : 1].data();
+      const std::size_t boundary = boundary_bricks_[Even ? 0 : 1], every = exchange_->progress_every;
+#pragma omp parallel for schedule(static) if (parallel)
+      for (std::size_t k = 0; k < boundary; ++k) brick(order[k]);
+      exchange_->start(phase, f_.data());
+#pragma omp parallel if (parallel)
+      {
+        const bool master = omp_thread() == 0;
+        std::size_t done = 0;
+#pragma omp for schedule(static) nowait
+        for (std::size_t k = boundary; k < bricks; ++k) {
+          brick(order[k]);
+          if (every > 0 && master && ++done % every == 0) exchange_->progress();
+        }
+      }
+      exchange_->finish(phase, f_.data());
+    } else {
+#pragma omp parallel for schedule(static) if (parallel)
+      for (std::size_t k = 0; k < bricks; ++k) brick(k);
+      if (exchange_) exchange_->exchange(phase, f_.data());
+    }
 #pragma omp parallel for schedule(static) if (parallel)
     for (std::size_t k = 0; k < owned_links_.size(); ++k) copy_link<Even>(x.f, owned_links_[k]);
     if (exchange_) exchange_->exchange(phase + 1, f_.data());
@@ -1213,6 +1274,10 @@ class LbmSolver final : public FluidSolver {
   std::vector<Link> owned_links_;                      // in held indices
   std::vector<OutletCell> owned_outlets_;
   HaloExchange* exchange_ = nullptr;
+  // Per parity (0 even): the owned bricks (k of owned_bricks_) in the order an overlapping sweep
+  // takes them, its first boundary_bricks_ the ones writing what the rank sends (distribute()).
+  std::vector<std::uint32_t> sweep_order_[2];
+  std::array<std::size_t, 2> boundary_bricks_{0, 0};
 };
 
 }  // namespace

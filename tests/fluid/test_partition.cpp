@@ -3,8 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <memory>
 #include <numeric>
 #include <set>
+#include <span>
 
 #include "plexus/common/error.hpp"
 #include "plexus/fluid/partition.hpp"
@@ -196,5 +198,91 @@ TEST(HaloPlan, ADeferredSolverAllocatesOnlyItsHeldBricks) {
     if (d.owner[solver->brick_of(cell)] == 1) {
       EXPECT_DOUBLE_EQ(solver->density(cell), p.rho0);
     }
+  }
+}
+
+namespace {
+// A rank's exchange without the other ranks: start() records what it would send (the plan's
+// lists from `rank`, read through the solver's held indices), finish() receives nothing.
+struct RecordingExchange final : HaloExchange {
+  const HaloPlan* plan = nullptr;
+  const FluidSolver* solver = nullptr;
+  int rank = 0;
+  std::vector<std::vector<double>> packed;  // per start(), in order
+  std::vector<std::uint32_t> sent(int phase) const override {
+    std::vector<std::uint32_t> all;
+    for (int to = 0; to < plan->ranks; ++to)
+      if (to != rank) all.insert(all.end(), plan->between(phase, rank, to).begin(), plan->between(phase, rank, to).end());
+    std::sort(all.begin(), all.end());
+    all.erase(std::unique(all.begin(), all.end()), all.end());
+    return all;
+  }
+  void start(int phase, double* f) override {
+    std::vector<double> values;
+    for (std::uint32_t whole : sent(phase)) values.push_back(f[solver->stored_index(whole)]);
+    packed.push_back(std::move(values));
+  }
+  void finish(int, double*) override {}
+};
+}  // namespace
+
+// The overlapped sweep (docs/fluid.md, "Overlapping the exchange with the sweep"): a rank that
+// sweeps the bricks writing what it sends, start()s, then sweeps the rest, sends and holds
+// exactly what it does with the exchange after the whole sweep: the pillar channel with periodic
+// ends on 3 ranks, its bricks decomposed (then some are interior) and dealt round robin, both brick
+// axes, 4 steps from a state off rest. Mutation run: the last boundary brick swept after start()
+// (the first loop to boundary - 1, the second from there) -> the packed values differ and this
+// fails, and so do the fluid_ranks_* runs.
+TEST(HaloPlan, TheOverlappedSweepSendsWhatTheSweepBeforeTheExchangeSends) {
+  const std::vector<Pillar> pillars{{20, 12, 5}};
+  Geometry geo = pillar_channel({48, 24, 6}, pillars, true, periodic_ends());
+  for (int axis : {0, 2}) {
+    FluidParams p;
+    p.tau = 0.8;
+    p.brick_axis = axis;
+    p.body_force = {1e-5, 0, 0};
+    auto probe = make_solver(geo, p, Storage::deferred);
+    std::vector<int> dealt(probe->fluid_bricks().size());
+    for (std::size_t b = 0; b < dealt.size(); ++b) dealt[b] = static_cast<int>(b % 3);
+    const std::vector<int> decomposed = decompose(*probe, 3).owner;
+    const std::vector<int>* const cases[] = {&decomposed, &dealt};
+    std::size_t interior[2] = {0, 0};  // of the decomposed bricks, all ranks (a small box: a rank may have none)
+    for (const std::vector<int>* owners : cases) {
+      const std::vector<int>& owner = *owners;
+      const HaloPlan plan = probe->halo_plan(owner, 3);
+      for (int rank = 0; rank < 3; ++rank) {
+        std::unique_ptr<FluidSolver> solvers[2];
+        RecordingExchange exchanges[2];
+        for (int k = 0; k < 2; ++k) {
+          solvers[k] = make_solver(geo, p);
+          for (std::int32_t cell : solvers[k]->fluid_slots()) {
+            const std::array<int, 3> c = solvers[k]->coordinates(cell);
+            solvers[k]->set_equilibrium(cell, 1 + 1e-3 * (c[0] % 5), {1e-3 * (c[1] % 7), 1e-3 * (c[2] % 3), -1e-3 * (c[0] % 4)});
+          }
+          exchanges[k].plan = &plan;
+          exchanges[k].solver = solvers[k].get();
+          exchanges[k].rank = rank;
+          exchanges[k].overlap = k == 0;
+          solvers[k]->distribute(owner, rank, &exchanges[k]);
+        }
+        const StorageReport s = solvers[0]->storage();
+        for (int parity = 0; parity < 2; ++parity) {
+          EXPECT_LE(s.boundary_bricks[parity], s.owned_bricks);
+          if (owners == &decomposed) {
+            EXPECT_GT(s.boundary_bricks[parity], 0u) << "axis " << axis << " rank " << rank;
+            interior[parity] += s.owned_bricks - s.boundary_bricks[parity];
+          }
+        }
+        for (int step = 0; step < 4; ++step)
+          for (auto& solver : solvers) solver->step();
+        ASSERT_EQ(exchanges[0].packed.size(), exchanges[1].packed.size());
+        for (std::size_t k = 0; k < exchanges[0].packed.size(); ++k)
+          EXPECT_EQ(exchanges[0].packed[k], exchanges[1].packed[k]) << "axis " << axis << " rank " << rank << " start " << k;
+        const std::span<const double> a = solvers[0]->populations(), b = solvers[1]->populations();
+        EXPECT_TRUE(std::equal(a.begin(), a.end(), b.begin(), b.end())) << "axis " << axis << " rank " << rank;
+      }
+    }
+    EXPECT_GT(interior[0], 0u) << "axis " << axis;
+    EXPECT_GT(interior[1], 0u) << "axis " << axis;
   }
 }

@@ -84,9 +84,15 @@ MpiHaloExchange::MpiHaloExchange(MPI_Comm comm, const HaloPlan& plan) : comm_(co
       bytes_per_cycle_ += sizeof(double) * send.size();
       peers_[phase].push_back(std::move(p));
     }
+  for (int phase = 0; phase < HaloPlan::phases; ++phase) {
+    for (int peer = 0; peer < plan.ranks; ++peer)
+      if (peer != me) sent_[phase].insert(sent_[phase].end(), plan.between(phase, me, peer).begin(), plan.between(phase, me, peer).end());
+    std::sort(sent_[phase].begin(), sent_[phase].end());
+    sent_[phase].erase(std::unique(sent_[phase].begin(), sent_[phase].end()), sent_[phase].end());
+  }
 }
 
-void MpiHaloExchange::exchange(int phase, double* f) {
+void MpiHaloExchange::start(int phase, double* f) {
   std::vector<Peer>& peers = peers_[phase];
   if (peers.empty()) return;
   const double t0 = MPI_Wtime();
@@ -106,10 +112,32 @@ void MpiHaloExchange::exchange(int phase, double* f) {
                       &requests_.back()),
             "MPI_Isend of the halo");
     }
+  seconds_ += MPI_Wtime() - t0;
+}
+
+void MpiHaloExchange::progress() {
+  if (requests_.empty()) return;
+  const double t0 = MPI_Wtime();
+  int done = 0;
+  check(MPI_Testall(static_cast<int>(requests_.size()), requests_.data(), &done, MPI_STATUSES_IGNORE),
+        "MPI_Testall of the halo");
+  seconds_ += MPI_Wtime() - t0;
+}
+
+void MpiHaloExchange::finish(int phase, double* f) {
+  std::vector<Peer>& peers = peers_[phase];
+  if (peers.empty()) return;
+  const double t0 = MPI_Wtime();
+  // Completed requests (progress()) are MPI_REQUEST_NULL now: waiting for them returns at once.
   check(MPI_Waitall(static_cast<int>(requests_.size()), requests_.data(), MPI_STATUSES_IGNORE), "MPI_Waitall of the halo");
+  requests_.clear();
   for (Peer& p : peers)
     for (std::size_t k = 0; k < p.receive.size(); ++k) f[p.receive[k]] = p.receive_buffer[k];
   seconds_ += MPI_Wtime() - t0;
+}
+
+std::vector<std::uint32_t> MpiHaloExchange::sent(int phase) const {
+  return sent_[phase];
 }
 
 void MpiHaloExchange::hold(const FluidSolver& solver) {

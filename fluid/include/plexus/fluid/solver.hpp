@@ -55,6 +55,10 @@ struct StorageReport {
   // The largest array of populations this solver ever allocated: the whole storage's if it was
   // built with Storage::whole, else its held bricks' (docs/fluid.md, "Start-up on several ranks").
   std::size_t peak_population_bytes = 0;
+  // A distributed solver: the fluid bricks it owns, and of them the ones whose sweep writes what
+  // it sends after the even and the odd sweep (swept before HaloExchange::start()).
+  std::size_t owned_bricks = 0;
+  std::array<std::size_t, 2> boundary_bricks{0, 0};
 };
 
 // The worst fluid cell of check_stability(): the first non-finite one, else the largest Mach
@@ -90,11 +94,28 @@ struct HaloPlan {
 };
 
 // Called by step() after each phase when the solver is distributed; moves the plan's
-// populations of that phase between the ranks (an MPI implementation: fluid/mpi).
+// populations of that phase between the ranks (an MPI implementation: fluid/mpi). start() sends
+// what the rank wrote (it must have written all of it), finish() waits and writes what it
+// receives; exchange() is both. A phase with no list on any rank does nothing.
+// The sweep phase overlaps (docs/fluid.md, "Overlapping the exchange with the sweep"): the bricks
+// writing a population of sent(phase) first, start(), the other bricks, finish(). The received
+// populations are read only in a later phase, so the order changes no result.
 class HaloExchange {
  public:
   virtual ~HaloExchange() = default;
-  virtual void exchange(int phase, double* populations) = 0;
+  virtual void start(int phase, double* populations) = 0;
+  virtual void finish(int phase, double* populations) = 0;
+  void exchange(int phase, double* populations) {
+    start(phase, populations);
+    finish(phase, populations);
+  }
+  // Between start() and finish(), every `progress_every` bricks of the sweep (0: never), from the
+  // master thread only: lets the messages move (an MPI library may move them only inside its calls).
+  virtual void progress() {}
+  // The populations (indices of the whole storage, ascending) this rank sends after `phase`.
+  virtual std::vector<std::uint32_t> sent(int phase) const = 0;
+  bool overlap = true;  // false: the sweep phase exchanges after all bricks (the baseline, bench)
+  std::size_t progress_every = 0;
 };
 
 class FluidSolver {
@@ -167,7 +188,8 @@ class FluidSolver {
   // From now on the solver holds only the populations of held_bricks(owner)[rank] (populations()
   // shrinks to them; a solver built with Storage::deferred allocates them here, at rest), step()
   // sweeps only the bricks with owner == rank (and their links and outlet cells) and calls
-  // exchange->exchange() after each phase, with indices into the held populations (stored_index). The populations a rank does not own are stale outside the plan:
+  // exchange->exchange() after each phase (the sweep: start() and finish() around the bricks that
+  // write nothing it sends), with indices into the held populations (stored_index). The populations a rank does not own are stale outside the plan:
   // the moments of a cell are right on its owner only, elsewhere only after hold_velocity().
   virtual void distribute(std::span<const int> owner, int rank, HaloExchange* exchange);
   // The fluid brick (index into fluid_bricks()) holding a fluid cell.

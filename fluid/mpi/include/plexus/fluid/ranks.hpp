@@ -19,13 +19,18 @@
 
 namespace plexus::fluid {
 
-// Non-blocking halo exchange of one rank: after each phase, Irecv from and Isend to each peer of
-// the plan's lists for that phase (tag = phase), then wait for all. Phases with no list on any
-// rank exchange nothing at all (the plan is the same on every rank).
+// Non-blocking halo exchange of one rank: start() posts an Irecv from and packs and Isends to
+// each peer of the plan's lists for that phase (tag = phase), finish() waits for all and unpacks,
+// progress() tests them (MPI_Testall). Phases with no list on any rank exchange nothing at all (the
+// plan is the same on every rank).
 class MpiHaloExchange final : public HaloExchange {
  public:
   MpiHaloExchange(MPI_Comm comm, const HaloPlan& plan);
-  void exchange(int phase, double* populations) override;
+  void start(int phase, double* populations) override;
+  void finish(int phase, double* populations) override;
+  void progress() override;
+  // Indices of the whole storage, as the plan lists them (also after hold()).
+  std::vector<std::uint32_t> sent(int phase) const override;
   // The plan's indices (of the whole storage) into the solver's held populations, once distributed.
   void hold(const FluidSolver& solver);
   std::size_t bytes_sent_per_step() const { return bytes_per_cycle_ / 2; }  // this rank
@@ -39,6 +44,7 @@ class MpiHaloExchange final : public HaloExchange {
   };
   MPI_Comm comm_;
   std::vector<Peer> peers_[HaloPlan::phases];
+  std::vector<std::uint32_t> sent_[HaloPlan::phases];  // whole-storage indices, for the solver's distribute()
   std::vector<MPI_Request> requests_;
   std::size_t bytes_per_cycle_ = 0;
   double seconds_ = 0;
@@ -54,6 +60,11 @@ class FluidRanks {
   const Decomposition& decomposition() const { return decomposition_; }
   std::size_t halo_populations_per_step() const { return halo_per_step_; }  // all ranks
   const MpiHaloExchange& halo() const { return halo_; }
+  // The sweep's overlap (HaloExchange::overlap, progress_every): on, no progress calls, unless set.
+  void overlap(bool on, std::size_t progress_every = 0) {
+    halo_.overlap = on;
+    halo_.progress_every = progress_every;
+  }
   const FluidSolver& solver() const { return solver_; }
 
   // The owners of `cells` (the same list on every rank) send root their velocities, which root
