@@ -1,11 +1,14 @@
 // The fluid on MPI ranks against OpenMP threads (docs/fluid.md, "Running the fluid on several
 // ranks"): MLUPS of one sweep, the halo bytes per step and the time in the exchange.
 //   mpirun -np R plexus-bench-lbm-ranks [--geometry dense|pillars] [--edge N] [--steps S] [--repetitions K]
+//                                       [--no-overlap] [--progress N]
+// --no-overlap: the exchange after the whole sweep (the baseline of bench/overlap.sh); --progress N:
+// MPI_Testall every N interior bricks of the overlapped sweep (HaloExchange::progress_every).
 // One rank: the plain solver on OMP_NUM_THREADS threads. Several: the solver distributed by
 // FluidRanks, each rank on its own threads. The box of plexus-bench-lbm (dense periodic, or
 // staggered pillars between y walls), D3Q27 BGK, tau 0.8, no force. Each repetition: S steps
 // (even) between two barriers; MLUPS = fluid cells x S / wall time; the median and best of K.
-// Communication: the largest rank's seconds in MpiHaloExchange::exchange over its wall time.
+// Communication: the largest rank's seconds in MpiHaloExchange (start, progress, finish) over its wall time.
 // Memory: the largest rank's populations (StorageReport::population_bytes) against one process's,
 // and its resident and peak resident set (VmRSS, VmHWM of /proc/self/status) after the run; the
 // start-up: the wall time from the geometry to a distributed solver at rest (the ranks build it
@@ -51,11 +54,16 @@ int main(int argc, char** argv) {
   MPI_Comm_size(MPI_COMM_WORLD, &size);
   std::string geometry = "dense";
   int edge = 128, steps = 20, repetitions = 7;
-  for (int k = 1; k + 1 < argc; k += 2) {
-    if (!std::strcmp(argv[k], "--geometry")) geometry = argv[k + 1];
-    else if (!std::strcmp(argv[k], "--edge")) edge = std::atoi(argv[k + 1]);
-    else if (!std::strcmp(argv[k], "--steps")) steps = 2 * std::max(1, std::atoi(argv[k + 1]) / 2);
-    else if (!std::strcmp(argv[k], "--repetitions")) repetitions = std::max(1, std::atoi(argv[k + 1]));
+  bool overlap = true;
+  std::size_t progress_every = 0;
+  for (int k = 1; k < argc; ++k) {
+    if (!std::strcmp(argv[k], "--no-overlap")) overlap = false;
+    else if (k + 1 == argc) break;
+    else if (!std::strcmp(argv[k], "--geometry")) geometry = argv[++k];
+    else if (!std::strcmp(argv[k], "--edge")) edge = std::atoi(argv[++k]);
+    else if (!std::strcmp(argv[k], "--steps")) steps = 2 * std::max(1, std::atoi(argv[++k]) / 2);
+    else if (!std::strcmp(argv[k], "--repetitions")) repetitions = std::max(1, std::atoi(argv[++k]));
+    else if (!std::strcmp(argv[k], "--progress")) progress_every = static_cast<std::size_t>(std::atol(argv[++k]));
   }
   const Geometry geo = geometry == "pillars" ? pillar_box(edge) : dense_box(edge);
   FluidParams p;
@@ -65,7 +73,10 @@ int main(int argc, char** argv) {
   auto solver = make_solver(geo, p, size > 1 ? Storage::deferred : Storage::whole);
   const std::uint64_t whole_bytes = solver->storage().stored_populations * sizeof(double);
   std::unique_ptr<FluidRanks> ranks;
-  if (size > 1) ranks = std::make_unique<FluidRanks>(MPI_COMM_WORLD, *solver);
+  if (size > 1) {
+    ranks = std::make_unique<FluidRanks>(MPI_COMM_WORLD, *solver);
+    ranks->overlap(overlap, progress_every);
+  }
   double start_up = MPI_Wtime() - start0, slowest_start = 0;
   MPI_Reduce(&start_up, &slowest_start, 1, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
   for (int s = 0; s < 4; ++s) solver->step();  // warm-up: first touch, huge pages
@@ -97,8 +108,11 @@ int main(int argc, char** argv) {
                 rates[rates.size() / 2], rates.back(), all / 1024.0, 100 * most / wall,
                 ranks ? "" : " [plain solver]");
     if (ranks)
-      std::printf("  imbalance %.2f %%, %zu halo populations per step\n", 100 * ranks->decomposition().imbalance(),
-                  ranks->halo_populations_per_step());
+      std::printf("  imbalance %.2f %%, %zu halo populations per step; overlap %s, progress every %zu bricks; rank 0: "
+                  "%zu owned bricks, boundary %zu even, %zu odd\n",
+                  100 * ranks->decomposition().imbalance(), ranks->halo_populations_per_step(), overlap ? "on" : "off",
+                  progress_every, solver->storage().owned_bricks, solver->storage().boundary_bricks[0],
+                  solver->storage().boundary_bricks[1]);
     std::printf("  memory of the largest rank: populations %.1f MiB (one process %.1f MiB: %.3f; largest array ever %.1f MiB), "
                 "resident %.1f MiB, peak resident %.1f MiB; start-up %.2f s\n",
                 largest[0], whole_bytes / 1048576.0, largest[0] * 1048576.0 / double(whole_bytes), largest[3], largest[1],
