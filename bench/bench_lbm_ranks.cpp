@@ -1,9 +1,10 @@
 // The fluid on MPI ranks against OpenMP threads (docs/fluid.md, "Running the fluid on several
 // ranks"): MLUPS of one sweep, the halo bytes per step and the time in the exchange.
 //   mpirun -np R plexus-bench-lbm-ranks [--geometry dense|pillars] [--edge N] [--steps S] [--repetitions K]
-//                                       [--no-overlap] [--progress N]
-// --no-overlap: the exchange after the whole sweep (the baseline of bench/overlap.sh); --progress N:
-// MPI_Testall every N interior bricks of the overlapped sweep (HaloExchange::progress_every).
+//                                       [--overlap] [--progress N]
+// --overlap: the sweep overlapped with the exchange (plexus-fluid --overlap; without it the
+// exchange after the whole sweep, plexus-fluid's default and the baseline of bench/overlap.sh);
+// --progress N: MPI_Testall every N interior bricks of the overlapped sweep (HaloExchange::progress_every).
 // One rank: the plain solver on OMP_NUM_THREADS threads. Several: the solver distributed by
 // FluidRanks, each rank on its own threads. The box of plexus-bench-lbm (dense periodic, or
 // staggered pillars between y walls), D3Q27 BGK, tau 0.8, no force. Each repetition: S steps
@@ -55,10 +56,10 @@ int main(int argc, char** argv) {
   MPI_Comm_size(MPI_COMM_WORLD, &size);
   std::string geometry = "dense";
   int edge = 128, steps = 20, repetitions = 7;
-  bool overlap = true;
+  bool overlap = false;
   std::size_t progress_every = 0;
   for (int k = 1; k < argc; ++k) {
-    if (!std::strcmp(argv[k], "--no-overlap")) overlap = false;
+    if (!std::strcmp(argv[k], "--overlap")) overlap = true;
     else if (k + 1 == argc) break;
     else if (!std::strcmp(argv[k], "--geometry")) geometry = argv[++k];
     else if (!std::strcmp(argv[k], "--edge")) edge = std::atoi(argv[++k]);

@@ -16,9 +16,9 @@ mlups() { sed -nE '1s/.*MLUPS median ([0-9.]+).*/\1/p' <<<"$1"; }
 share() { sed -nE '1s/.*exchange ([0-9.]+) %.*/\1/p' <<<"$1"; }
 overlap=() progressed=() s0=() s1=() s2=()
 for r in $(seq "$rounds"); do
-  a=$(run "$@" --no-overlap); echo "$a"
-  b=$(run "$@"); echo "$b"
-  c=$(run "$@" --progress "$progress"); echo "$c"
+  a=$(run "$@"); echo "$a"
+  b=$(run "$@" --overlap); echo "$b"
+  c=$(run "$@" --overlap --progress "$progress"); echo "$c"
   overlap+=("$(awk -v a="$(mlups "$b")" -v b="$(mlups "$a")" 'BEGIN {print a / b}')")
   progressed+=("$(awk -v a="$(mlups "$c")" -v b="$(mlups "$a")" 'BEGIN {print a / b}')")
   s0+=("$(share "$a")") s1+=("$(share "$b")") s2+=("$(share "$c")")

@@ -529,6 +529,10 @@ int main(int argc, char** argv) {
   participant::add_command_line(app, endpoint, options);
   options.capabilities.emplace_back(protocol::streamed_steps);
   options.capabilities.emplace_back(protocol::exchange_interval);
+  bool overlap = false;
+  app.add_flag("--overlap", overlap,
+               "on several MPI ranks, overlap the halo exchange with the interior sweep (the same results; "
+               "it costs 2-6 % on one machine, docs/fluid.md: try it across a network)");
   CLI11_PARSE(app, argc, argv);
   if (!fluid::FluidTeam::has_mpi() && fluid::FluidTeam::launcher_size() > 1) {
     std::cerr << "fluid: error: started as one of " << fluid::FluidTeam::launcher_size()
@@ -544,6 +548,7 @@ int main(int argc, char** argv) {
     });
   }
   return fluid::run_ranks(argc, argv, [&](fluid::FluidTeam& team) {
+    team.overlap_sweep(overlap);
     return participant::run_main("fluid", endpoint, options, [&](participant::Participant& link) {
       FluidParticipant fluid(link, team);
       fluid.serve();

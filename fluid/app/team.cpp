@@ -113,8 +113,11 @@ Started FluidTeam::start(const Geometry& geometry, const FluidParams& params, De
   kernel_ = kernel;
   broadcast_geometry(g, p, kernel_, comm_);
   broadcast_value(check_interval_, comm_);
+  int overlap = overlap_ ? 1 : 0;
+  broadcast_value(overlap, comm_);
   broadcast_start(f, comm_);
   ranks_ = std::make_unique<FluidRanks>(comm_, solver);
+  ranks_->overlap(overlap_);
   return load_here(f, solver);
 }
 
@@ -168,10 +171,14 @@ void FluidTeam::follow() {
   StartFrom from;
   broadcast_geometry(g, p, kernel_, comm_);
   broadcast_value(check_interval_, comm_);
+  int overlap = 0;
+  broadcast_value(overlap, comm_);
+  overlap_ = overlap != 0;
   broadcast_start(from, comm_);
   own_solver_ = make_solver(g, p, Storage::deferred);
   FluidSolver& solver = *own_solver_;
   ranks_ = std::make_unique<FluidRanks>(comm_, solver);
+  ranks_->overlap(overlap_);
   load_here(from, solver);
   std::vector<double> positions, forces;
   for (;;) {

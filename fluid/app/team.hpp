@@ -78,6 +78,9 @@ class FluidTeam {
   // check_interval: the steps between two stability checks (a reduction over the ranks).
   Started start(const Geometry& geometry, const FluidParams& params, DeltaKernel kernel, FluidSolver& solver,
                 int check_interval, const StartFrom& from);
+  // Rank 0, before start(): the sweep overlaps the halo exchange on every rank (plexus-fluid
+  // --overlap; HaloExchange::overlap). The same results either way, bit for bit.
+  void overlap_sweep(bool on) { overlap_ = on; }
   // The followers' side: build, then obey rank 0 until it says finish. Returns on finish.
   void follow();
 
@@ -137,6 +140,7 @@ class FluidTeam {
   DeltaKernel kernel_ = DeltaKernel::Cosine4;
 #endif
   int check_interval_ = 0;
+  bool overlap_ = false;
   WorstCell worst_;  // of the last stability check
   bool finished_ = false;
 };

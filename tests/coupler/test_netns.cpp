@@ -209,7 +209,8 @@ TEST(SeparateNodes, CapsuleShearWithTwoFluidRanksOnTwoNodesEqualsTheOneRankRun) 
                "--mca", "btl", "tcp,self", "--mca", "btl_tcp_if_include", subnet,
                "--mca", "oob_tcp_if_include", subnet,
                "-x", "OMP_NUM_THREADS=1", "-x", "OMP_WAIT_POLICY=PASSIVE",
-               program("plexus-fluid").string(), "--connect", endpoint},
+               // --overlap: the sweep overlapped with the exchange, as across a network it is meant to be.
+               program("plexus-fluid").string(), "--connect", endpoint, "--overlap"},
               dir / "fluid.log");
   Child membrane({in, "netns", "exec", nodes.membrane(), program("plexus-membrane").string(), "--connect", endpoint},
                  dir / "membrane.log");

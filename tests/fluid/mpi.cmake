@@ -5,7 +5,8 @@ if(PLEXUS_MPI)
   target_link_libraries(fluid-ranks-check PRIVATE plexus::fluid_mpi plexus::fluid_start plexus::io_mpi plexus::common CLI11::CLI11 plexus::options)
   # name | geometry | steps | extra arguments (comma separated). plexus_mask: a mask scene with inlet
   # and outlet (the synthetic plexus at 2 um); mutation run: the odd steps' sweep exchange skipped
-  # fails it on 2 ranks.
+  # fails it on 2 ranks. *_overlap: the same with the sweep overlapped with the exchange
+  # (plexus-fluid --overlap); mutation run: the last boundary brick swept after start() fails them.
   set(PLEXUS_RANKS_CASES
       "dense|dense|21|"
       "dense19|dense19|21|"
@@ -16,6 +17,10 @@ if(PLEXUS_MPI)
       "pillars_dealt|${PROJECT_SOURCE_DIR}/configs/pillars_channel.toml|15|--dx=2 um,--round-robin"
       "plexus_mask|${PROJECT_SOURCE_DIR}/configs/plexus_synthetic.toml|15|--dx=2 um"
       "capsule|dense|20|--capsule"
+      "dense_overlap|dense|21|--overlap"
+      "pillars_overlap|${PROJECT_SOURCE_DIR}/configs/pillars_channel.toml|15|--dx=2 um,--overlap"
+      "plexus_mask_overlap|${PROJECT_SOURCE_DIR}/configs/plexus_synthetic.toml|15|--dx=2 um,--overlap"
+      "capsule_overlap|dense|20|--capsule,--overlap"
       "capsule_channel|${PROJECT_SOURCE_DIR}/configs/channel_poiseuille.toml|20|--capsule")
   foreach(entry IN LISTS PLEXUS_RANKS_CASES)
     string(REPLACE "|" ";" parts "${entry}")

@@ -125,7 +125,7 @@ int run(int argc, char** argv) {
   std::string geometry_name, out_file, dx;
   int steps = 10, at = -1;
   std::string checkpoint_dir, restart_dir;
-  bool serial = false, capsule = false, round_robin = false, storage = false;
+  bool serial = false, capsule = false, round_robin = false, storage = false, overlap = false;
   app.add_option("geometry", geometry_name)->required();
   app.add_option("--steps", steps);
   app.add_option("--out", out_file)->required();
@@ -133,6 +133,7 @@ int run(int argc, char** argv) {
   app.add_flag("--serial", serial);
   app.add_flag("--capsule", capsule);
   app.add_flag("--round-robin", round_robin, "fluid brick b on rank b mod N, not the balanced decomposition");
+  app.add_flag("--overlap", overlap, "the sweep overlapped with the halo exchange (plexus-fluid --overlap)");
   app.add_flag("--storage", storage, "check each rank's population storage against its share and halo");
   app.add_option("--checkpoint", checkpoint_dir, "write a checkpoint into this directory after --at steps");
   app.add_option("--at", at);
@@ -174,6 +175,7 @@ int run(int argc, char** argv) {
     if (round_robin)
       for (std::size_t b = 0; b < solver->fluid_bricks().size(); ++b) owner.push_back(static_cast<int>(b % size));
     ranks = std::make_unique<FluidRanks>(MPI_COMM_WORLD, *solver, owner);
+    ranks->overlap(overlap);
   }
   const auto owns = [&](std::int32_t cell) { return !ranks || ranks->decomposition().owner[solver->brick_of(cell)] == rank; };
   if (!restart_dir.empty()) {

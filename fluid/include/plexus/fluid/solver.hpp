@@ -117,7 +117,9 @@ class HaloExchange {
   virtual void progress() {}
   // The populations (indices of the whole storage, ascending) this rank sends after `phase`.
   virtual std::vector<std::uint32_t> sent(int phase) const = 0;
-  bool overlap = true;  // false: the sweep phase exchanges after all bricks (the baseline, bench)
+  // Off by default: on this VM's shared memory and loopback TCP it costs 2-6 % (docs/fluid.md);
+  // plexus-fluid --overlap turns it on, for networks where the messages move while the rank sweeps.
+  bool overlap = false;
   std::size_t progress_every = 0;
 };
 

@@ -60,7 +60,7 @@ class FluidRanks {
   const Decomposition& decomposition() const { return decomposition_; }
   std::size_t halo_populations_per_step() const { return halo_per_step_; }  // all ranks
   const MpiHaloExchange& halo() const { return halo_; }
-  // The sweep's overlap (HaloExchange::overlap, progress_every): on, no progress calls, unless set.
+  // The sweep's overlap (HaloExchange::overlap, progress_every): off, no progress calls, unless set.
   void overlap(bool on, std::size_t progress_every = 0) {
     halo_.overlap = on;
     halo_.progress_every = progress_every;
