@@ -208,6 +208,10 @@ TEST(SeparateNodes, CapsuleShearWithTwoFluidRanksOnTwoNodesEqualsTheOneRankRun) 
                "--mca", "plm_rsh_agent", agent.string(),
                "--mca", "btl", "tcp,self", "--mca", "btl_tcp_if_include", subnet,
                "--mca", "oob_tcp_if_include", subnet,
+               // No topology in shared memory between orted and its ranks: Open MPI 4.1's search
+               // for a free address range for it once crashed an orted here (segfault in
+               // hwloc_shmem_topology_write at daemon start-up, the fluid never joined).
+               "--mca", "rtc_hwloc_vmhole", "none",
                "-x", "OMP_NUM_THREADS=1", "-x", "OMP_WAIT_POLICY=PASSIVE",
                // --overlap: the sweep overlapped with the exchange, as across a network it is meant to be.
                program("plexus-fluid").string(), "--connect", endpoint, "--overlap"},
