@@ -617,8 +617,9 @@ class LbmSolver final : public FluidSolver {
     for (std::uint8_t m : bounce_) r.bounce_links += static_cast<std::size_t>(std::popcount(m));
     r.wall_bricks = bounce_.size() / L::q;
     r.outlet_cells = outlet_cells_.size();
-    r.held_bricks = distributed_ ? (f_.size() / L::q - 16) / kernels::lanes : brick_key_.size();
+    r.held_bricks = distributed_ ? held_bricks_ : brick_key_.size();
     r.population_bytes = f_.size() * sizeof(double);
+    r.population_stride = distributed_ ? held_stride_ : stride_;
     r.peak_population_bytes = peak_population_bytes_;
     r.stored_populations = L::q * stride_;
     r.peak_force_field_bytes = peak_force_field_bytes_;
@@ -710,7 +711,8 @@ class LbmSolver final : public FluidSolver {
   void hold(const std::vector<std::uint32_t>& held) {
     held_brick_.assign(brick_key_.size(), -1);
     for (std::size_t k = 0; k < held.size(); ++k) held_brick_[held[k]] = static_cast<std::int32_t>(k);
-    held_stride_ = kernels::lanes * held.size() + 16;  // padded as build_bricks() pads stride_
+    held_bricks_ = held.size();
+    held_stride_ = held_stride(kernels::lanes * held.size());
     if (f_.empty()) {
       allocate(held_stride_);
     } else {
@@ -733,6 +735,17 @@ class LbmSolver final : public FluidSolver {
     }
     peak_force_field_bytes_ = std::max(peak_force_field_bytes_, force_.bytes());
     distributed_ = true;
+  }
+
+  // The stride of `slots` held populations a direction: padded as build_bricks() pads stride_,
+  // then on to the next stride equal to one process's modulo 2 MiB (the huge page) where that adds
+  // at most 1/8: the Q arrays then lie relative to each other as one process's do. Some strides
+  // make the sweep of the same cells 10-20 % slower (measured, cause not resolved: docs/fluid.md,
+  // "Layout of a rank's arrays"); a rank then sweeps as fast as one process's layout does.
+  std::size_t held_stride(std::size_t slots) const {
+    constexpr std::size_t page = (std::size_t{2} << 20) / sizeof(double);
+    const std::size_t least = slots + 16, same = least + (stride_ % page + page - least % page) % page;
+    return same - least <= least / 8 ? same : least;
   }
 
   void check_owner(std::span<const int> owner, int ranks) const {
@@ -1316,7 +1329,8 @@ class LbmSolver final : public FluidSolver {
   int rank_ = 0;
   std::vector<int> owner_;                     // per fluid brick
   std::vector<std::int32_t> held_brick_;       // storage number -> number among the held bricks, -1 not held
-  std::size_t held_stride_ = 0;                // stride of the held populations f_
+  std::size_t held_stride_ = 0;                // stride of the held populations f_ (held_stride())
+  std::size_t held_bricks_ = 0;
   std::vector<std::uint32_t> owned_bricks_;
   std::size_t owned_cells_ = 0;
   std::vector<kernels::BrickRows> owned_rows_;         // per owned brick: rows_ in held slots

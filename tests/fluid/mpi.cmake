@@ -40,6 +40,15 @@ if(PLEXUS_MPI)
     set_tests_properties(fluid_ranks_${name} PROPERTIES LABELS integration TIMEOUT 300
                          ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1;OMP_WAIT_POLICY=PASSIVE")
   endforeach()
+  # The tall box on 2 ranks, whose held arrays are padded on to one process's stride modulo 2 MiB
+  # (LbmSolver::held_stride; the boxes above are too small for that). Mutation run: the output's
+  # reads (read_at) with the least stride, lanes x held bricks + 16, fail it; every case above passes.
+  add_test(NAME fluid_ranks_tall
+           COMMAND ${CMAKE_COMMAND} -DCHECK=$<TARGET_FILE:fluid-ranks-check> -DMPIEXEC=${MPIEXEC_EXECUTABLE}
+                   -DGEOMETRY=tall -DSTEPS=9 -DEXTRA= -DRANKS=2 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/fluid_ranks_tall
+                   -P ${CMAKE_CURRENT_LIST_DIR}/ranks/compare.cmake)
+  set_tests_properties(fluid_ranks_tall PROPERTIES LABELS integration TIMEOUT 300
+                       ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1;OMP_WAIT_POLICY=PASSIVE")
 endif()
 
 # The populations each rank holds: at most its share of one process's plus its ghost layer as the
@@ -47,7 +56,8 @@ endif()
 # the mutation runs are named there).
 if(PLEXUS_MPI)
   foreach(entry IN ITEMS "channel|${PROJECT_SOURCE_DIR}/configs/channel_poiseuille.toml|"
-                         "pillars|${PROJECT_SOURCE_DIR}/configs/pillars_channel.toml|--dx=2 um")
+                         "pillars|${PROJECT_SOURCE_DIR}/configs/pillars_channel.toml|--dx=2 um"
+                         "tall|tall|")
     string(REPLACE "|" ";" parts "${entry}")
     list(GET parts 0 name)
     list(GET parts 1 geometry)

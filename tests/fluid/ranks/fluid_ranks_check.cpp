@@ -2,8 +2,7 @@
 //   fluid-ranks-check GEOMETRY --steps N --out FILE [--serial] [--capsule] [--round-robin] [--storage]
 //                     [--checkpoint DIR --at S] [--restart DIR]
 // GEOMETRY: `dense` (a periodic box with a body force, D3Q27 BGK), `slab` (the same, 3 planes
-// thick), `dense19` (the dense box, D3Q19
-// TRT), or a scene file (its fluid: lattice, collision, tau, boundaries; `--dx` overrides the
+// thick), `tall` (the same, 24 x 64 x 374), `dense19` (the dense box, D3Q19 TRT), or a scene file (its fluid: lattice, collision, tau, boundaries; `--dx` overrides the
 // scene's). Every cell starts from the equilibrium of a smooth density and velocity wave. --capsule adds a sphere of immersed-boundary points near the box centre, spread and
 // interpolated every step and moved by the interpolated velocity (the coupled step of DESIGN.md
 // without the membrane: the force is a spring pulling each point towards an ellipsoid, so the
@@ -44,12 +43,14 @@ using namespace plexus::fluid;
 namespace {
 
 // slab: 3 z-planes, fewer than the ranks of the 4-rank run, so rank 3 writes no band of the output
-// (FluidRanks::band_planes) and still takes part in every exchange.
-Geometry dense_box(bool slab = false) {
+// (FluidRanks::band_planes) and still takes part in every exchange. tall: 24 x 64 x 374, whose
+// halves on 2 ranks hold arrays with one process's stride modulo 2 MiB (LbmSolver::held_stride:
+// 339984 slots a direction on both ranks, 14720 and 11648 more than the least).
+Geometry dense_box(const std::string& name) {
   Geometry g;
   g.nx = 24;
-  g.ny = 14;
-  g.nz = slab ? 3 : 12;
+  g.ny = name == "tall" ? 64 : 14;
+  g.nz = name == "slab" ? 3 : name == "tall" ? 374 : 12;
   g.solid.assign(static_cast<std::size_t>(g.nx) * g.ny * g.nz, 0);
   for (auto& f : g.faces) f.kind = BoundaryKind::Periodic;
   return g;
@@ -71,7 +72,8 @@ std::vector<double> gather_bands(const std::vector<double>& band, int rank, int 
 // peak_population_bytes: at start-up, at a restart and after) against one process's, S1: at most
 // S1 (1 + imbalance) / N for its share plus its ghost layer, the bricks it holds but does not own
 // as the partition reports them (held_bricks(), each Q 8 lanes doubles), plus the padding of one
-// array (16 slots a direction). Exits 1 naming the rank that holds more.
+// array (16 slots a direction), plus 1/8 where the held arrays keep one process's stride modulo
+// 2 MiB (LbmSolver::held_stride; the tall box's do). Exits 1 naming the rank that holds more.
 // Mutations run (docs/fluid.md): FluidSolver::distribute() keeping the whole array (hold() of every
 // stored brick) fails on every rank; so does building the whole solver and then distributing it
 // (make_solver ignoring Storage::deferred: the start-up before this check was added).
@@ -82,10 +84,11 @@ std::vector<double> gather_bands(const std::vector<double>& band, int rank, int 
 // four runs on every rank, and so does the constructor's force_.resize(stride_) with
 // Storage::deferred too (the field whole from the start); fluid_ranks_capsule passes with both.
 int check_storage(const FluidSolver& solver, const Decomposition& d, int rank, int size) {
-  const std::uint64_t mine[2] = {solver.storage().peak_population_bytes, solver.storage().peak_force_field_bytes};
+  const std::uint64_t mine[3] = {solver.storage().peak_population_bytes, solver.storage().peak_force_field_bytes,
+                                 solver.storage().population_stride};
   const std::size_t whole_bytes = solver.storage().stored_populations * sizeof(double);  // one process's
-  std::vector<std::uint64_t> peaks(2 * static_cast<std::size_t>(size));
-  MPI_Gather(mine, 2, MPI_UINT64_T, peaks.data(), 2, MPI_UINT64_T, 0, MPI_COMM_WORLD);
+  std::vector<std::uint64_t> peaks(3 * static_cast<std::size_t>(size));
+  MPI_Gather(mine, 3, MPI_UINT64_T, peaks.data(), 3, MPI_UINT64_T, 0, MPI_COMM_WORLD);
   if (rank != 0) return 0;
   const std::size_t q = solver.params().lattice == LatticeKind::D3Q19 ? 19 : 27;
   const double brick_bytes = 8.0 * q * 8, padding = 16.0 * q * 8;
@@ -95,7 +98,11 @@ int check_storage(const FluidSolver& solver, const Decomposition& d, int rank, i
   int code = 0;
   const double whole_force = 25.0 * double(whole_bytes) / (8.0 * q);  // one process's: 25 B a stored slot
   for (int r = 0; r < size; ++r) {
-    const std::uint64_t held_bytes_r = peaks[2 * static_cast<std::size_t>(r)], force = peaks[2 * static_cast<std::size_t>(r) + 1];
+    const std::uint64_t held_bytes_r = peaks[3 * static_cast<std::size_t>(r)], force = peaks[3 * static_cast<std::size_t>(r) + 1],
+                        stride = peaks[3 * static_cast<std::size_t>(r) + 2];
+    std::printf("fluid-ranks-check: rank %d stores %llu slots a direction for %zu held bricks (%zu slots; one process %zu)\n",
+                r, static_cast<unsigned long long>(stride), held[r].size(), 8 * held[r].size(),
+                solver.storage().stored_populations / q);
     const double force_bound = 25.0 * 8 * double(held[r].size());
     std::printf("fluid-ranks-check: rank %d held at most %.1f KiB of force field (one process %.1f KiB: %.3f): bound "
                 "%.1f KiB (%zu held bricks)\n",
@@ -106,7 +113,8 @@ int check_storage(const FluidSolver& solver, const Decomposition& d, int rank, i
     }
     const std::size_t ghost = held[r].size() - owned[r];
     const double share = double(whole_bytes) * (1 + d.imbalance()) / size, halo = brick_bytes * double(ghost);
-    const double bound = share + halo + padding;
+    // Up to 1/8 more where the held arrays keep one process's stride modulo 2 MiB (LbmSolver::held_stride).
+    const double bound = (share + halo) * 9 / 8 + padding;
     std::printf("fluid-ranks-check: rank %d held at most %.1f KiB of populations (one process %.1f KiB: %.3f); its share "
                 "1/%d %s %.1f KiB, its ghost layer %zu bricks %.1f KiB (%.3f of one process): bound %.1f KiB\n",
                 r, held_bytes_r / 1024.0, whole_bytes / 1024.0, double(held_bytes_r) / double(whole_bytes), size,
@@ -146,8 +154,8 @@ int run(int argc, char** argv) {
   Geometry geo;
   FluidParams params;
   DeltaKernel kernel = DeltaKernel::Cosine4;
-  if (geometry_name == "dense" || geometry_name == "dense19" || geometry_name == "slab") {
-    geo = dense_box(geometry_name == "slab");
+  if (geometry_name == "dense" || geometry_name == "dense19" || geometry_name == "slab" || geometry_name == "tall") {
+    geo = dense_box(geometry_name);
     params.tau = 0.8;
     params.body_force = {1e-6, 2e-7, -1e-7};
     if (geometry_name == "dense19") {

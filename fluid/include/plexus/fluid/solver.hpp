@@ -51,6 +51,9 @@ struct StorageReport {
   std::size_t outlet_cells = 0;
   std::size_t held_bricks = 0;       // bricks of populations this solver holds (all stored ones, or a rank's)
   std::size_t population_bytes = 0;  // the populations' array (populations().size() * 8)
+  // Slots a direction of that array: the whole storage's, or a rank's held ones padded (docs/fluid.md,
+  // "Layout of a rank's arrays").
+  std::size_t population_stride = 0;
   std::size_t stored_populations = 0;  // the whole storage's populations (one process's populations().size())
   // The largest array of populations this solver ever allocated: the whole storage's if it was
   // built with Storage::whole, else its held bricks' (docs/fluid.md, "Start-up on several ranks").
