@@ -28,6 +28,19 @@ std::vector<BrickWeight> box_bricks(int nbx, int ny, int nz, int (*cells)(int, i
 }
 
 int full(int, int, int) { return 8; }
+
+// The halo plan tests' box: a pillar channel with periodic ends, 48 x 24 x 6 cells, one pillar.
+Geometry periodic_pillar_channel() {
+  const Pillar pillar{20, 12, 5};
+  return pillar_channel({48, 24, 6}, std::span<const Pillar>(&pillar, 1), true, periodic_ends());
+}
+
+// The fluid bricks dealt out one by one over `ranks`: nearly every link of every brick crosses ranks.
+std::vector<int> dealt_round_robin(const FluidSolver& solver, int ranks) {
+  std::vector<int> owner(solver.fluid_bricks().size());
+  for (std::size_t b = 0; b < owner.size(); ++b) owner[b] = static_cast<int>(b % static_cast<std::size_t>(ranks));
+  return owner;
+}
 int uneven(int x, int y, int z) { return 1 + (x * 7 + y * 3 + z * 5) % 8; }
 
 }  // namespace
@@ -100,8 +113,7 @@ TEST(Partition, CurveKeyOrdersRowsThenAlongTheBrickAxis) {
 // without repeats, and a population is sent only from the rank that writes it. The bit-for-bit
 // runs on 1 to 4 ranks are in tests/fluid/mpi.cmake.
 TEST(HaloPlan, ListsAreSortedUniqueAndBetweenDifferentRanks) {
-  const std::vector<Pillar> pillars{{20, 12, 5}};
-  Geometry geo = pillar_channel({48, 24, 6}, pillars, true, periodic_ends());
+  const Geometry geo = periodic_pillar_channel();
   FluidParams p;
   p.tau = 0.8;
   auto solver = make_solver(geo, p);
@@ -149,15 +161,13 @@ TEST(HaloPlan, DecomposeTakesTheCurveWithTheSmallerHalo) {
 // run: only `rank`'s own accesses recorded, and the sweeps visited only for the rank's own bricks
 // (not every brick next to a held one) -> the lists differ and this fails (and fluid_ranks_*).
 TEST(HaloPlan, ARanksOwnPlanHasTheWholePlansListsOfThatRank) {
-  const std::vector<Pillar> pillars{{20, 12, 5}};
-  Geometry geo = pillar_channel({48, 24, 6}, pillars, true, periodic_ends());
+  const Geometry geo = periodic_pillar_channel();
   for (int axis : {0, 2}) {
     FluidParams p;
     p.tau = 0.8;
     p.brick_axis = axis;
     auto solver = make_solver(geo, p, Storage::deferred);
-    std::vector<int> dealt(solver->fluid_bricks().size());
-    for (std::size_t b = 0; b < dealt.size(); ++b) dealt[b] = static_cast<int>(b % 3);
+    const std::vector<int> dealt = dealt_round_robin(*solver, 3);
     for (const std::vector<int>& owner : {decompose(*solver, 3).owner, dealt}) {
       const HaloPlan whole = solver->halo_plan(owner, 3);
       for (int rank = 0; rank < 3; ++rank) {
@@ -181,8 +191,7 @@ TEST(HaloPlan, ARanksOwnPlanHasTheWholePlansListsOfThatRank) {
 // solver's high-water mark never saw the whole storage. Mutation run: the constructor allocating
 // the whole storage anyway -> the peak is the whole storage's and this fails.
 TEST(HaloPlan, ADeferredSolverAllocatesOnlyItsHeldBricks) {
-  const std::vector<Pillar> pillars{{20, 12, 5}};
-  Geometry geo = pillar_channel({48, 24, 6}, pillars, true, periodic_ends());
+  const Geometry geo = periodic_pillar_channel();
   FluidParams p;
   p.tau = 0.8;
   auto solver = make_solver(geo, p, Storage::deferred);
@@ -208,8 +217,7 @@ TEST(HaloPlan, ADeferredSolverAllocatesOnlyItsHeldBricks) {
 // bit for bit (the same adds in the same order), and its velocity (Guo's half-force shift) reads it. Mutation run: the constructor's force_.resize(stride_) for Storage::deferred
 // too (the field whole on every rank) -> the peak is the whole storage's and this fails.
 TEST(HaloPlan, ADistributedSolverHoldsTheForceFieldOfItsHeldBricksOnly) {
-  const std::vector<Pillar> pillars{{20, 12, 5}};
-  Geometry geo = pillar_channel({48, 24, 6}, pillars, true, periodic_ends());
+  const Geometry geo = periodic_pillar_channel();
   FluidParams p;
   p.tau = 0.8;
   auto whole = make_solver(geo, p);
@@ -285,16 +293,14 @@ struct RecordingExchange final : HaloExchange {
 // (the first loop to boundary - 1, the second from there) -> the packed values differ and this
 // fails, and so do the fluid_ranks_* runs.
 TEST(HaloPlan, TheOverlappedSweepSendsWhatTheSweepBeforeTheExchangeSends) {
-  const std::vector<Pillar> pillars{{20, 12, 5}};
-  Geometry geo = pillar_channel({48, 24, 6}, pillars, true, periodic_ends());
+  const Geometry geo = periodic_pillar_channel();
   for (int axis : {0, 2}) {
     FluidParams p;
     p.tau = 0.8;
     p.brick_axis = axis;
     p.body_force = {1e-5, 0, 0};
     auto probe = make_solver(geo, p, Storage::deferred);
-    std::vector<int> dealt(probe->fluid_bricks().size());
-    for (std::size_t b = 0; b < dealt.size(); ++b) dealt[b] = static_cast<int>(b % 3);
+    const std::vector<int> dealt = dealt_round_robin(*probe, 3);
     const std::vector<int> decomposed = decompose(*probe, 3).owner;
     const std::vector<int>* const cases[] = {&decomposed, &dealt};
     std::size_t interior[2] = {0, 0};  // of the decomposed bricks, all ranks (a small box: a rank may have none)
