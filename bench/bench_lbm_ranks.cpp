@@ -12,7 +12,8 @@
 // FluidRanks, each rank on its own threads. The box of plexus-bench-lbm (dense periodic, or
 // staggered pillars between y walls), D3Q27 BGK, tau 0.8, no force. Each repetition: S steps
 // (even) between two barriers; MLUPS = fluid cells x S / wall time; the median and best of K.
-// Communication: the largest rank's seconds in MpiHaloExchange (start, progress, finish) over its wall time.
+// Communication: the largest rank's seconds in MpiHaloExchange (start, progress, finish) over its wall time
+// (waiting for the other ranks included), and of them the copies into and out of the buffers.
 // Memory: the largest rank's populations (StorageReport::population_bytes) against one process's,
 // its force field's largest arrays (StorageReport::peak_force_field_bytes) against one process's
 // (25 B a stored slot), and its resident and peak resident set (VmRSS, VmHWM of /proc/self/status) after the run; the
@@ -94,7 +95,8 @@ int main(int argc, char** argv) {
   for (int s = 0; s < 4; ++s) solver->step();  // warm-up: first touch, huge pages
   std::vector<double> rates;
   double wall = 0;
-  const double exchange0 = ranks ? ranks->halo().seconds_in_exchange() : 0;
+  const double exchange0 = ranks ? ranks->halo().seconds_in_exchange() : 0,
+               packing0 = ranks ? ranks->halo().seconds_packing() : 0;
   for (int r = 0; r < repetitions; ++r) {
     MPI_Barrier(MPI_COMM_WORLD);
     const double t0 = MPI_Wtime();
@@ -106,6 +108,8 @@ int main(int argc, char** argv) {
   }
   double exchange = ranks ? ranks->halo().seconds_in_exchange() - exchange0 : 0, most = 0;
   MPI_Reduce(&exchange, &most, 1, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
+  double packing = ranks ? ranks->halo().seconds_packing() - packing0 : 0, most_packing = 0;
+  MPI_Reduce(&packing, &most_packing, 1, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
   // The rank's own work: its cells over its wall time less its exchange (the slowest rank's).
   const double own_cells =
       double(ranks ? ranks->decomposition().cells_per_rank[static_cast<std::size_t>(rank)] : solver->fluid_cells());
@@ -128,7 +132,9 @@ int main(int argc, char** argv) {
                 solver->fluid_cells() * (independent ? size : 1), repetitions, steps,
                 rates[rates.size() / 2], rates.back(), all / 1024.0, 100 * most / wall,
                 independent ? " [independent plain solvers, no exchange]" : ranks ? "" : " [plain solver]");
-    std::printf("  the slowest rank's own work (its cells over its wall time less its exchange): %.1f MLUPS\n", slowest_rate);
+    std::printf("  the slowest rank's own work (its cells over its wall time less its exchange): %.1f MLUPS; packing and "
+                "unpacking the halo %.1f %% of the wall time (the rank that spends most)\n",
+                slowest_rate, 100 * most_packing / wall);
     if (ranks)
       std::printf("  imbalance %.2f %%, %zu halo populations per step; overlap %s, progress every %zu bricks; rank 0: "
                   "%zu owned bricks, boundary %zu even, %zu odd\n",

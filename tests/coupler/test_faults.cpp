@@ -214,9 +214,10 @@ fluid = ["velocity"]
   command.insert(command.end(), ranks.begin(), ranks.end());
   const int status = run(command, dir / "plexus.log", 50s);
   const std::string output = read_text(dir / "plexus.log");
-  if (!ranks.empty())
+  if (!ranks.empty()) {
     EXPECT_NE(read_text(out / "fluid.log").find("fluid: " + ranks.back() + " ranks"), std::string::npos)
         << read_text(out / "fluid.log");
+  }
   EXPECT_NE(status, -1) << output;
   EXPECT_NE(status, 0) << output;
   std::smatch m;

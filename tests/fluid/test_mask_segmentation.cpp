@@ -294,7 +294,9 @@ TEST(MaskSegmentation, RoundVesselsKeepTheSectionsConnectionsAndAGivenDepthCutsT
       const bool section_fluid = !m.solid[x + std::size_t(g.nx) * y];
       EXPECT_EQ(!g.is_solid(x, y, static_cast<int>(std::floor(zc))), section_fluid) << x << " " << y;
       for (int z = 0; z < g.nz; ++z)
-        if (!section_fluid) EXPECT_TRUE(g.is_solid(x, y, z));
+        if (!section_fluid) {
+          EXPECT_TRUE(g.is_solid(x, y, z));
+        }
     }
   // A depth below the widest vessel: the tubes are cut by the plates, the network stays joined.
   e.depth = 3;

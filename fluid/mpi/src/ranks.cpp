@@ -106,7 +106,9 @@ void MpiHaloExchange::start(int phase, double* f) {
     }
   for (Peer& p : peers)
     if (!p.send.empty()) {
+      const double pack0 = MPI_Wtime();
       for (std::size_t k = 0; k < p.send.size(); ++k) p.send_buffer[k] = f[p.send[k]];
+      packing_seconds_ += MPI_Wtime() - pack0;
       requests_.emplace_back();
       check(MPI_Isend(p.send_buffer.data(), static_cast<int>(p.send.size()), MPI_DOUBLE, p.rank, phase, comm_,
                       &requests_.back()),
@@ -131,8 +133,10 @@ void MpiHaloExchange::finish(int phase, double* f) {
   // Completed requests (progress()) are MPI_REQUEST_NULL now: waiting for them returns at once.
   check(MPI_Waitall(static_cast<int>(requests_.size()), requests_.data(), MPI_STATUSES_IGNORE), "MPI_Waitall of the halo");
   requests_.clear();
+  const double unpack0 = MPI_Wtime();
   for (Peer& p : peers)
     for (std::size_t k = 0; k < p.receive.size(); ++k) f[p.receive[k]] = p.receive_buffer[k];
+  packing_seconds_ += MPI_Wtime() - unpack0;
   seconds_ += MPI_Wtime() - t0;
 }
 

@@ -35,6 +35,7 @@ class MpiHaloExchange final : public HaloExchange {
   void hold(const FluidSolver& solver);
   std::size_t bytes_sent_per_step() const { return bytes_per_cycle_ / 2; }  // this rank
   double seconds_in_exchange() const { return seconds_; }                  // this rank, so far
+  double seconds_packing() const { return packing_seconds_; }  // of those, copying into and out of the buffers
 
  private:
   struct Peer {
@@ -47,7 +48,7 @@ class MpiHaloExchange final : public HaloExchange {
   std::vector<std::uint32_t> sent_[HaloPlan::phases];  // whole-storage indices, for the solver's distribute()
   std::vector<MPI_Request> requests_;
   std::size_t bytes_per_cycle_ = 0;
-  double seconds_ = 0;
+  double seconds_ = 0, packing_seconds_ = 0;
 };
 
 class FluidRanks {
