@@ -65,6 +65,12 @@ add_library(plexus_options INTERFACE)
 target_compile_options(plexus_options INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
 if(PLEXUS_NATIVE)
   target_compile_options(plexus_options INTERFACE -march=native)
+  # GCC 12's AVX-512 intrinsics (Eigen's, on a CPU with AVX-512) warn that their own deliberately
+  # undefined operands "may be used uninitialized" (GCC bug 105593, fixed in GCC 13): some 200
+  # warnings of GCC's headers in the membrane's files, none of ours.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    target_compile_options(plexus_options INTERFACE -Wno-maybe-uninitialized)
+  endif()
 endif()
 add_library(plexus::options ALIAS plexus_options)
 

@@ -270,7 +270,7 @@ INSTANTIATE_TEST_SUITE_P(Participants, StepLoopSequence,
                          ::testing::Values(Streaming{"classic", false, false}, Streaming{"streamed", true, true},
                                            Streaming{"streamed_fluid", true, false},
                                            Streaming{"streamed_membrane", false, true}),
-                         [](const auto& info) { return std::string(info.param.name); });
+                         [](const auto& test) { return std::string(test.param.name); });
 
 // [output] times: OUTPUT at the step nearest to each listed time (1.4 dt -> 1, 2.6 dt -> 3), with
 // none at the end when no interval is given. Kills: dropping `|| listed.count(n)` from the output
@@ -381,4 +381,4 @@ INSTANTIATE_TEST_SUITE_P(
                   "no POSITIONS_FORCES within", 0},
         FaultCase{"streamed_fluid_silent", {Fault::silent, 1, true}, {.streamed = true}, "fluid",
                   "no VELOCITIES within"}),
-    [](const auto& info) { return std::string(info.param.name); });
+    [](const auto& test) { return std::string(test.param.name); });
